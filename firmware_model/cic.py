@@ -92,15 +92,22 @@ def integrate(integ, c, v, B):
 
 
 @njit(cache=True, inline="always")
-def comb_out(integ, combs, ptr, c, B, shift, full):
-    """The decimated output of component ``c``: ``N`` combs, then the output shift and
+def comb(v, combs, ptr, c, B, shift, full):
+    """The decimated output of component ``c`` from the last integrator's value ``v`` (any
+    int64 congruent to it modulo ``2^B``): ``N`` combs, then the output shift and
     saturation; returns ``(value, clipped)``."""
-    v = integ[integ.shape[0] - 1, c]
-    for k in range(integ.shape[0]):
+    v = wrap(v, B)
+    for k in range(combs.shape[0]):
         old = combs[k, ptr, c]
         combs[k, ptr, c] = v
         v = wrap(v - old, B)
     return saturate(rhaz(v, shift), full)
+
+
+@njit(cache=True, inline="always")
+def comb_out(integ, combs, ptr, c, B, shift, full):
+    """:func:`comb` of the last integrator of component ``c``."""
+    return comb(integ[integ.shape[0] - 1, c], combs, ptr, c, B, shift, full)
 
 
 @njit(cache=True)

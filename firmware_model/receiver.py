@@ -31,9 +31,9 @@ from numba import njit
 
 from . import mixer
 from .adc import Adc, AdcConfig
-from .cic import Cic, CicConfig, comb_out, integrate
+from .cic import Cic, CicConfig, comb
 from .fir import Fir, FirConfig, design
-from .formats import ceil_log2
+from .formats import ceil_log2, wrap
 from .nco import Nco, NcoConfig, NcoSchedule, nco_start, next_update
 from .requant import GAIN_FRAC_BITS, gain_word, requantise_int
 from .timestamp import TimestampConfig
@@ -122,19 +122,51 @@ class FirmwareConfig:
         }
 
 
+@njit(cache=True, inline="always")
+def _acc8(v, a0, a1, a2, a3, a4, a5, a6, a7, N):
+    """One input ``v`` through ``N <= 8`` integrators held in scalars, in plain int64
+    arithmetic (wrapping modulo 2^64, congruent modulo 2^B to the B-bit registers)."""
+    a0 += v
+    if N > 1:
+        a1 += a0
+        if N > 2:
+            a2 += a1
+            if N > 3:
+                a3 += a2
+                if N > 4:
+                    a4 += a3
+                    if N > 5:
+                        a5 += a4
+                        if N > 6:
+                            a6 += a5
+                            if N > 7:
+                                a7 += a6
+    return a0, a1, a2, a3, a4, a5, a6, a7
+
+
 @njit(cache=True)
 def _nco_mix_cic(levels, n0, f0, f1, a, interval, U, W, P, cos_t, sin_t,
                  integ, combs, cptr, phase, R, M, B, shift, full, out, sat):
     """NCO, mixer and CIC fused in one pass over a block (the production path): the same
-    operations, in the same order, as ``Nco.block``, ``mixer.mix`` and ``Cic.__call__``.
-    The CIC's decimation step is written out here rather than shared with ``cic._cic``
-    through one more inline helper: numba then keeps the state arrays' reference counting
-    inside the per-sample loop, which costs 10x.  tests/test_firmware.py checks that this
-    kernel and the stage-by-stage path give the same bits."""
+    operations as ``Nco.block``, ``mixer.mix`` and ``Cic.__call__``, giving the same bits.
+
+    The integrators live in scalars (``_acc8``) during the block and add in plain int64
+    arithmetic, modulo 2^64 instead of 2^B: every value stays congruent modulo 2^B to the
+    B-bit register's, so the comb (which wraps to B bits first) sees the same number, and
+    the registers are written back wrapped at the end.  Held in the state array instead,
+    numba stores and reloads them every sample (5x slower).  tests/test_firmware.py checks
+    this kernel against the stage-by-stage path, bit for bit, over integrator overflow."""
     acc, ftw, i, u, r = nco_start(n0, f0, f1, a, interval, U, W)
     mask = (1 << W) - 1
     sh = W - P
     nu = interval // U
+    N = integ.shape[0]
+    z = np.zeros(16, dtype=np.int64)
+    for k in range(N):
+        z[k], z[8 + k] = integ[k, 0], integ[k, 1]
+    i0, i1, i2, i3, i4, i5, i6, i7 = z[0], z[1], z[2], z[3], z[4], z[5], z[6], z[7]
+    q0, q1, q2, q3, q4, q5, q6, q7 = z[8], z[9], z[10], z[11], z[12], z[13], z[14], z[15]
+    ph = phase[0]
     count = levels.size // 2
     m = 0
     j = 0
@@ -144,15 +176,18 @@ def _nco_mix_cic(levels, n0, f0, f1, a, interval, U, W, P, cos_t, sin_t,
             addr = acc >> sh
             yi, yq = mixer.mix_one(levels[2 * n], levels[2 * n + 1], cos_t[addr], sin_t[addr])
             acc = (acc + ftw) & mask
-            integrate(integ, 0, yi, B)
-            integrate(integ, 1, yq, B)
-            phase[0] += 1
-            if phase[0] == R:
-                phase[0] = 0
-                for c in range(2):
-                    v, s = comb_out(integ, combs, cptr[0], c, B, shift, full)
-                    sat[0] += s
-                    out[2 * m + c] = v
+            i0, i1, i2, i3, i4, i5, i6, i7 = _acc8(yi, i0, i1, i2, i3, i4, i5, i6, i7, N)
+            q0, q1, q2, q3, q4, q5, q6, q7 = _acc8(yq, q0, q1, q2, q3, q4, q5, q6, q7, N)
+            ph += 1
+            if ph == R:
+                ph = 0
+                z[0], z[1], z[2], z[3], z[4], z[5], z[6], z[7] = i0, i1, i2, i3, i4, i5, i6, i7
+                z[8], z[9], z[10], z[11] = q0, q1, q2, q3
+                z[12], z[13], z[14], z[15] = q4, q5, q6, q7
+                vi, si = comb(z[N - 1], combs, cptr[0], 0, B, shift, full)
+                vq, sq = comb(z[8 + N - 1], combs, cptr[0], 1, B, shift, full)
+                sat[0] += si + sq
+                out[2 * m], out[2 * m + 1] = vi, vq
                 cptr[0] = (cptr[0] + 1) % M
                 m += 1
         j += run
@@ -160,6 +195,11 @@ def _nco_mix_cic(levels, n0, f0, f1, a, interval, U, W, P, cos_t, sin_t,
         if r == U:
             r = 0
             ftw, i, u = next_update(ftw, i, u, f0, f1, nu)
+    z[0], z[1], z[2], z[3], z[4], z[5], z[6], z[7] = i0, i1, i2, i3, i4, i5, i6, i7
+    z[8], z[9], z[10], z[11], z[12], z[13], z[14], z[15] = q0, q1, q2, q3, q4, q5, q6, q7
+    for k in range(N):
+        integ[k, 0], integ[k, 1] = wrap(z[k], B), wrap(z[8 + k], B)
+    phase[0] = ph
     return m
 
 

@@ -16,11 +16,12 @@ import numpy as np
 import pytest
 from scipy import integrate, special
 
+from firmware_model import mixer
 from firmware_model.adc import Adc, AdcConfig, bussgang, efficiency, reference_levels
 from firmware_model.cic import Cic, CicConfig
 from firmware_model.fir import Fir, FirConfig, design
 from firmware_model.nco import Nco, NcoConfig, NcoSchedule, lut
-from firmware_model.receiver import FirmwareConfig, StationReceiver
+from firmware_model.receiver import ChannelChain, FirmwareConfig, StationReceiver
 from firmware_model.requant import GAIN_FRAC_BITS, gain_word, requantise_int
 from firmware_model.timestamp import TimestampConfig, comparisons_from_latches, latch
 
@@ -743,6 +744,39 @@ def test_receiver_chunking_and_fused_path_bit_exact():
     for g, r in zip(got, ref, strict=True):
         np.testing.assert_array_equal(g, r)
     assert cnt == cref
+
+
+@pytest.mark.parametrize("order", range(1, 9))
+def test_fused_cic_every_order_over_int64_overflow(order):
+    """The fused kernel keeps the integrators in scalars and adds modulo 2^64 (one code path
+    per order 1..8): for every order, over enough samples that its last integrator passes
+    2^63 many times (a near-full-scale input of 2^(B_in-1) grows as n^N / N!), its output
+    and its wrapped integrator state equal the stage-by-stage CIC's after every block; from
+    order 4 on the exact (unbounded) integrator sums pass 2^63, so int64 wrapped."""
+    cfg = FirmwareConfig(adc=AdcConfig(8), nco=NcoConfig(40, 10, 14, 16),
+                         cic=CicConfig(order, 4, 1), fir=FirConfig(15, 1, 16))
+    sch = NcoSchedule.from_frequency(cfg.nco, lambda n: np.full(np.shape(n), 80.0),
+                                     8e6, 4096, 4, 0.3)
+    fused = ChannelChain(cfg, sch, design(cfg.fir, cfg.cic)[1], gain=1 << 10)
+    staged = ChannelChain(cfg, sch, design(cfg.fir, cfg.cic)[1], gain=1 << 10)
+    rng = np.random.default_rng(order)
+    lev = 2 * rng.integers(-128, 128, size=2 * 12000) + 1
+    lev[: 2 * 4000] = 255  # a constant near full scale first: the fastest growth
+    mixed = []
+    for a, b in ((0, 2 * 3001), (2 * 3001, 2 * 7777), (2 * 7777, lev.size)):
+        y_f = fused._fused(lev[a:b])
+        y_s = staged.cic(mixer.mix(lev[a:b], staged.nco.block(staged.n, (b - a) // 2)))
+        fused.n += (b - a) // 2
+        staged.n += (b - a) // 2
+        np.testing.assert_array_equal(y_f, y_s)
+        np.testing.assert_array_equal(fused.cic.integ, staged.cic.integ)
+        assert fused.cic.phase[0] == staged.cic.phase[0]
+        mixed.append(mixer.mix(lev[a:b], Nco(sch).block(a // 2, (b - a) // 2))[0::2])
+    assert fused.cic.saturated[0] == staged.cic.saturated[0]
+    v = np.concatenate(mixed).astype(object)  # exact Python integers
+    for _ in range(order):
+        v = np.cumsum(v)
+    assert (max(abs(int(w)) for w in v) > 1 << 63) == (order >= 4)
 
 
 def test_receiver_first_output_and_dc_bit_exact():
