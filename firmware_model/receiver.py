@@ -262,10 +262,9 @@ def settle_gain(config: FirmwareConfig, schedule: NcoSchedule, taps_int: np.ndar
     """Output AGC: run a fresh chain on ADC levels taken before the scan and return the
     gain word that puts the output RMS per component at ``output_rms_fraction`` of full
     scale."""
-    taps: dict = {}
-    ChannelChain(config, schedule, taps_int, gain=1 << GAIN_FRAC_BITS).process(levels, taps)
+    ch = ChannelChain(config, schedule, taps_int, gain=1 << GAIN_FRAC_BITS)
     k0 = config.first_output
-    fo = taps["fir"][2 * k0:].astype(float)
+    fo = ch.fir(ch._fused(levels))[2 * k0:].astype(float)
     rms = math.sqrt(float(np.mean(fo * fo))) if fo.size else 0.0
     full = (1 << (config.output_bits - 1)) - 1
     return gain_word(config.output_rms_fraction * full / rms) if rms > 0 else 1 << GAIN_FRAC_BITS

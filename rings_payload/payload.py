@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from firmware_model.adc import AdcConfig, efficiency
 from firmware_model.buffer import OnboardBuffer
@@ -46,7 +47,7 @@ from .receiver import IntegerNcoModel
 from .recording.sigmf_io import RecordingWriter
 from .scenario import fault_station_index
 from .signal.linkbudget import undb
-from .signal.sky import SkyTone, add_tones, thermal_noise
+from .signal.sky import SkyTone, add_thermal_noise, add_tones
 from .splitphase import frac_product_array
 from .timebase import format_utc
 
@@ -72,12 +73,25 @@ def rfi_offset_hz(model, j: int, k: int) -> float:
     return scn.faults["rfi_offset_hz"] - scn.tones[k].freq_hz * rate
 
 
-def _sum_by(keys: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sums of ``values`` per integer key (keys of a block are a short contiguous range)."""
-    k0 = int(keys.min())
-    sums = np.bincount(keys - k0, weights=values).astype(np.int64)
-    nz = np.nonzero(sums)[0]
-    return nz + k0, sums[nz]
+@njit(cache=True)
+def _clipped_per_window(x, gain, n0, w0, width, counts):
+    """Components of ``x`` (ADC samples ``n0 ..``) that the ADC clips (``x gain >= 1`` or
+    ``< -1``: ``quantise_one``'s test, since ``x gain 2^(N-1)`` scales exactly), summed per
+    window ``floor((n - w0) / width)`` into ``counts`` (index relative to the block's first
+    window); one branch-free sum per window."""
+    f_lo = math.floor((n0 - w0) / width)
+    xf = x.view(np.float64)
+    f = f_lo
+    a = 0
+    while a < x.size:
+        b = min(x.size, int(math.ceil((f + 1) * width + w0)) - n0)  # window f ends before b
+        c = 0
+        for i in range(2 * a, 2 * b):
+            v = xf[i] * gain
+            c += (v >= 1.0) | (v < -1.0)
+        counts[f - f_lo] += c
+        a, f = b, f + 1
+    return f_lo
 
 
 def firmware_config(rx: dict) -> FirmwareConfig:
@@ -239,9 +253,8 @@ def run_station(model, j: int, writers: list[RecordingWriter], progress=None) ->
     fs_ch = rx["channel_rate_hz"]
     thermal = bool(scn.noise["thermal"])
     snr = [undb(model.budgets[j][k].snr_per_sample_db) for k in range(len(scn.tones))]
-    tones = [SkyTone(t.freq_hz, model.delay_true[j], math.sqrt(snr[k]), 0.0,
-                     scn.target["frac_freq_offset"], model.tx_phase_rad[k], None,
-                     **telemetry(scn, k))
+    tones = [SkyTone(t.freq_hz, model.delay_true[j], math.sqrt(snr[k]),
+                     scn.target["frac_freq_offset"], model.tx_phase_rad[k], **telemetry(scn, k))
              for k, t in enumerate(scn.tones)]
     rng = model.noise_rng(j, 0)
     clock = model.clocks[j]
@@ -260,17 +273,14 @@ def run_station(model, j: int, writers: list[RecordingWriter], progress=None) ->
                float(frng.uniform(0.0, 1.0)))
 
     def analog(n0: int, count: int) -> np.ndarray:
-        T = plan.t_adc0_s + (n0 + np.arange(count, dtype=float)) / fs
-        x = None if clock is None else clock.x_s(T)
-        t_true = T if x is None else T - x
         out = np.zeros(count, dtype=np.complex128)
-        add_tones(out, tones, t_true, x, plan.if_hz, fs, n0, plan.t_adc0_s)
+        add_tones(out, tones, plan.t_adc0_s, fs, n0, clock, plan.if_hz)
         if rfi is not None:
             f_if, amp, ph0 = rfi
             c = ph0 + frac_product_array(f_if / fs, n0 + np.arange(count, dtype=float))
             out += amp * np.exp(2j * np.pi * c)
         if thermal:
-            out += thermal_noise(rng, count, float(D))
+            add_thermal_noise(out, rng, float(D))
         return out
 
     block = rx["block_samples"] * D
@@ -316,19 +326,17 @@ def run_station(model, j: int, writers: list[RecordingWriter], progress=None) ->
     limit = rx["invalid_clip_fraction"] * 2 * F * D
 
     def monitor(n0: int, x: np.ndarray) -> None:
-        lim = 1.0 / adc_gain  # components at or beyond full scale after the AGC gain
-        c = ((x.real >= lim) | (x.real < -lim)).astype(np.int64) + (
-            (x.imag >= lim) | (x.imag < -lim))
-        if not c.any():
-            return
-        f = np.floor((n0 + np.arange(x.size) - w0) / (F * D)).astype(np.int64)
-        for fi, cnt in zip(*_sum_by(f, c), strict=True):
-            clipped[int(fi)] = clipped.get(int(fi), 0) + int(cnt)
+        counts = np.zeros(x.size // (F * D) + 2, dtype=np.int64)
+        f_lo = _clipped_per_window(x, adc_gain, n0, w0, float(F * D), counts)
+        for i in np.flatnonzero(counts):
+            clipped[f_lo + int(i)] = clipped.get(f_lo + int(i), 0) + int(counts[i])
 
     n0, chunk = 0, first
     while chunk is not None:
-        monitor(n0, chunk)
+        adc_clipped = int(rcv.adc.clipped[0])
         outs = rcv.process(chunk)
+        if rcv.adc.clipped[0] > adc_clipped:  # the ADC clipped in this block: per frame
+            monitor(n0, chunk)
         frames = []  # every channel's frames of this block, in the order they complete
         for k, o in enumerate(outs):
             for g, fr in framers[k].push(o):

@@ -44,7 +44,7 @@ from .recording import extension
 from .recording.sigmf_io import RecordingWriter, paths_for, write_collection
 from .scenario import Scenario, fault_station_index
 from .signal.linkbudget import LinkBudget, link_budget, undb
-from .signal.sky import SkyTone
+from .signal.sky import SkyTone, add_thermal_noise, add_tones
 from .timebase import format_utc, gmst_rad
 
 EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
@@ -305,9 +305,10 @@ def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progr
     nco = NcoModel.from_predicts(tone.freq_hz, model.predicts[j], 0.0, rcv["nco_update_s"], T)
     rx = FastReceiver(fs, dec, nco, rcv["output_datatype"], rcv["agc_rms_fraction"],
                       input_power=snr + thermal, adc_efficiency=eta)
-    sky = SkyTone(tone.freq_hz, model.delay_true[j], math.sqrt(snr), float(dec) * thermal,
-                  scn.target["frac_freq_offset"], model.tx_phase_rad[k], model.noise_rng(j, k),
-                  **telemetry(scn, k))
+    sky = SkyTone(tone.freq_hz, model.delay_true[j], math.sqrt(snr),
+                  scn.target["frac_freq_offset"], model.tx_phase_rad[k], **telemetry(scn, k))
+    rng, noise_var = model.noise_rng(j, k), float(dec) * thermal
+    t_ref = rx.t0_s - 0.5 * (dec - 1) / rx.input_rate_hz  # input sample n at t_ref + n / f_in
     clock = model.clocks[j]
     fl = scn.faults
     rfi = None
@@ -318,11 +319,10 @@ def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progr
     for m0 in range(0, n_out, block):
         cnt = min(block, n_out - m0)
         t_in = rx.input_times(m0, cnt)  # station time
-        if clock is None:
-            sky_in = sky.block(t_in)
-        else:  # sampled at true time t = T - x(t) by an LO ahead by x
-            x = clock.x_s(t_in)
-            sky_in = sky.block(t_in - x, x)
+        sky_in = np.zeros(t_in.size, dtype=np.complex128)
+        add_tones(sky_in, [sky], t_ref, rx.input_rate_hz, m0 * dec, clock)
+        if noise_var > 0:
+            add_thermal_noise(sky_in, rng, noise_var)
         if rfi is not None:  # a fixed-frequency carrier near the tone (station frame)
             sky_in += rfi[1] * np.exp(2j * np.pi * (rfi[0] * t_in + rfi[2]))
         w.write(rx.process(sky_in, t_in))

@@ -43,6 +43,7 @@ from firmware_model.fir import FirConfig
 from firmware_model.nco import NcoConfig, NcoSchedule
 from firmware_model.receiver import FirmwareConfig, StationReceiver, settle_gain
 
+from . import jsontext
 from .atomic import refuse_existing, write_text_atomic
 from .errors import RecordingError
 from .recording.sigmf_io import DATATYPES, RecordingWriter, paths_for
@@ -194,7 +195,7 @@ def write(v: VectorDef, out_dir: Path, force: bool = False) -> dict:
         sha = json.loads(mp.read_text(encoding="utf-8"))["global"]["core:sha512"]
         meta["stages"][s] = {"file": f"{s}.sigmf-data", "datatype": dt, "sha512": sha,
                              "samples": int(stages[s].size // (1 if s == "input" else 2))}
-    write_text_atomic(d / "config.json", json.dumps(meta, indent=1), force=force)
+    write_text_atomic(d / "config.json", jsontext.dumps(meta), force=force)
     return meta
 
 

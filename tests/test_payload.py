@@ -184,24 +184,89 @@ def test_metadata_json_is_plain(default_run):
     assert all(isinstance(v, int) for v in d["global"]["rings:time"]["gnss_1pps"]["latch"])
 
 
-def test_all_tones_in_one_pass_equal_tone_by_tone():
-    """The station's one-pass sky synthesis gives the same samples as adding each tone on
-    its own (the series shared, not approximated), telemetry and IF offsets included."""
-    from rings_payload.signal.sky import SkyTone, add_tones
+def _sky_case():
+    """Two tones (one with telemetry) at +/-50 kHz IF, seen by a station whose clock has
+    power-law noise, a 3.1 ns time jump at 4.2 s and a 2e-11 frequency jump at 6.6 s."""
+    from rings_payload.clocks.model import StationClock
+    from rings_payload.signal.sky import SkyTone
 
     sc = short(tones=[{"name": "a", "freq_hz": 32e9, "modulation": "pm-bpsk",
                        "symbol_rate_hz": 777.7}, {"name": "b", "freq_hz": 32.0001e9}])
     m = build(sc)
-    tones = [SkyTone(t.freq_hz, m.delay_true[0], 1.3 + k, 0.0, 1e-11, 0.4 * k, None,
+    tones = [SkyTone(t.freq_hz, m.delay_true[0], 1.3 + k, 1e-11, 0.4 * k,
                      mod_index_rad=0.9 if k == 0 else 0.0,
                      symbol_rate_hz=t.symbol_rate_hz if k == 0 else 0.0, symbol_seed=11)
              for k, t in enumerate(sc.tones)]
-    t = np.linspace(-0.5, 9.5, 50_001)
-    x = 1e-8 * np.sin(t)
-    ifs = [-5e4 + 0.3, 5e4 - 0.2]
-    one = np.zeros(t.size, dtype=complex)
-    add_tones(one, tones, t - x, x, ifs, 128e3, 17, -0.01)
-    each = np.zeros(t.size, dtype=complex)
-    for k, tone in enumerate(tones):
-        tone.add_to(each, t - x, x, ifs[k], 128e3, 17, -0.01)
-    assert np.array_equal(one, each)
+    clock = StationClock({"h0": 1e-22, "hm2": 1e-26}, -2.0, 12.0, np.random.default_rng(3),
+                         offset_s=2e-8, rate=1e-11, jumps=(3.1e-9, 4.2, 2e-11, 6.6))
+    return tones, clock, [-5e4 + 0.3, 5e4 - 0.2]
+
+
+def test_anchored_sky_synthesis_matches_per_sample_phases():
+    """The anchored recursion (quadratic phase between exact anchors) gives the per-sample
+    evaluation's samples to PHASE_TOL_CYCLES: |difference| <= 2 pi tol |amplitude| summed over
+    tones (plus rounding), across 10 s of a noisy clock, a time jump and a frequency jump
+    (blocks around them fall back to the exact path, and are then identical), telemetry
+    and IF offsets; any block size cut of the stream gives the same samples."""
+    from rings_payload.signal import sky
+
+    tones, clock, ifs = _sky_case()
+    fs, n = 128e3, 1_280_000
+    ref = np.zeros(n, dtype=complex)
+    sky.add_tones(ref, tones, -0.5, fs, 17, clock, ifs, exact=True)
+    got = np.zeros(n, dtype=complex)
+    sky.add_tones(got, tones, -0.5, fs, 17, clock, ifs)
+    bound = 2 * np.pi * sky.PHASE_TOL_CYCLES * sum(t.amplitude for t in tones) + 1e-12
+    err = np.abs(got - ref)
+    assert err.max() < bound
+    # the jumps were there: near them some block was done exactly (error 0 throughout)
+    T = -0.5 + (17 + np.arange(n)) / fs
+    for t_jump in (4.2, 6.6):
+        near = np.abs(T - t_jump) < 2 * sky.ANCHOR_SAMPLES / fs
+        assert np.count_nonzero(err[near] == 0) >= sky.ANCHOR_SAMPLES // 2
+    # a 3.1 ns step at 32 GHz turns the phase by 0.2 cycles: a recursion across it would fail
+    assert 3.1e-9 * 32e9 % 1 > 100 * sky.PHASE_TOL_CYCLES
+    parts = np.zeros(n, dtype=complex)
+    for a, b in ((0, 1000), (1000, 700_001), (700_001, n)):
+        seg = np.zeros(b - a, dtype=complex)
+        sky.add_tones(seg, tones, -0.5, fs, 17 + a, clock, ifs)
+        parts[a:b] = seg
+    assert np.abs(parts - ref).max() < bound
+
+
+def test_thermal_noise_is_numpys_standard_normal_stream():
+    """add_thermal_noise draws the same numbers as Generator.standard_normal(2 n) would
+    (real, imaginary alternately), scaled to variance/2 per component, and advances the
+    generator by exactly that many draws."""
+    from rings_payload.signal.sky import add_thermal_noise
+
+    out = np.full(10_001, 0.5 - 0.25j)
+    g = np.random.default_rng(np.random.SeedSequence(8, spawn_key=(1, 2)))
+    add_thermal_noise(out, g, 3.0)
+    w = np.random.default_rng(np.random.SeedSequence(8, spawn_key=(1, 2)))
+    want = (0.5 - 0.25j) + w.standard_normal(2 * out.size).view(complex) * math.sqrt(1.5)
+    assert np.array_equal(out, want)
+    assert g.standard_normal() == w.standard_normal()
+
+
+def test_saturation_monitor_counts_what_the_adc_clips_per_frame_window():
+    """The payload's per-frame saturation monitor counts, per window floor((n - w0)/W) of
+    ADC samples, exactly the components the ADC clips (its total equals the ADC's counter),
+    with windows cut anywhere by the block (fractional w0, n0 not on a window edge)."""
+    from firmware_model.adc import Adc, AdcConfig
+    from rings_payload.payload import _clipped_per_window
+
+    rng = np.random.default_rng(4)
+    x = (rng.standard_normal(2 * 50_000) * 0.4).view(complex)
+    x[1234] = 1.0 / 0.87  # exactly at full scale after the gain: clipped
+    gain, n0, w0, W = 0.87, 123_457, -37.5, 1000.0
+    adc = Adc(AdcConfig(8), gain)
+    adc(x)
+    counts = np.zeros(x.size // 1000 + 2, dtype=np.int64)
+    f_lo = _clipped_per_window(x, gain, n0, w0, W, counts)
+    v = np.stack([x.real, x.imag], axis=1) * gain
+    clip = ((v >= 1.0) | (v < -1.0)).sum(axis=1)
+    f = np.floor((n0 + np.arange(x.size) - w0) / W).astype(int)
+    want = np.bincount(f - f_lo, weights=clip, minlength=counts.size)
+    np.testing.assert_array_equal(counts, want)
+    assert counts.sum() == adc.clipped[0] > 100

@@ -141,3 +141,17 @@ def test_corrupt_metadata_is_detected(copy_run):
     coll = next(copy_run.glob("*.sigmf-collection"))
     with pytest.raises(RecordingError, match="does not match its hash"):
         read_collection(coll)
+
+
+def test_readable_json_parses_to_the_same_object():
+    """jsontext.dumps (objects indented, arrays of scalars on one line through the C
+    encoder) is JSON that loads to what json.dumps would give, for nesting of every kind."""
+    from rings_payload import jsontext
+
+    obj = {"a": [1, 2.5, -3e-300, None, True, "x\u00e9\"\n"], "b": {}, "c": [], "d": [{"e": [[1],
+           [2, {"f": 1.0}]]}, 7], "g": {"h": {"i": 2**70}}, "\u00e9": (1, 2)}
+    text = jsontext.dumps(obj)
+    assert json.loads(text) == json.loads(json.dumps(obj))
+    assert "\n" in text and '"a": [1, 2.5, -3e-300, null, true, "x\\u00e9\\"\\n"]' in text
+    assert json.loads(jsontext.dumps([], default=float)) == []
+    assert json.loads(jsontext.dumps(np.float32(1.5), default=float)) == 1.5

@@ -19,7 +19,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .. import __version__
+from .. import __version__, jsontext
 from ..atomic import atomic_path, refuse_existing, write_text_atomic
 from ..plots import save_png
 from ..scenario import Scenario
@@ -179,7 +179,7 @@ def write(out_dir: Path, rows: list[dict], results: list[dict], meta: dict,
     refuse_existing(paths, force)
     out_dir.mkdir(parents=True, exist_ok=True)
     doc = {"meta": meta, "rows": rows}
-    write_text_atomic(paths[0], json.dumps(doc, indent=1, default=float), force=force)
+    write_text_atomic(paths[0], jsontext.dumps(doc, default=float), force=force)
     write_text_atomic(paths[1], _csv(rows), force=force)
     with atomic_path(paths[2], force) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["rings_version"] = __version__

@@ -23,6 +23,7 @@ import numpy as np
 from sigmf import __specification__ as SIGMF_VERSION
 from sigmf import schema as sigmf_schema
 
+from .. import jsontext
 from ..atomic import _UMASK, refuse_existing, write_text_atomic
 from ..errors import RecordingError, ScenarioError
 from ..timebase import parse_utc
@@ -119,7 +120,7 @@ class RecordingWriter:
             raise RecordingError(f"{self.meta_path}: metadata fails the SigMF schema: {e}") from e
         os.chmod(self._tmp, 0o666 & ~_UMASK)
         os.replace(self._tmp, self.data_path)
-        write_text_atomic(self.meta_path, json.dumps(meta, indent=1), force=self.force)
+        write_text_atomic(self.meta_path, jsontext.dumps(meta), force=self.force)
         return self.meta_path
 
     def abort(self) -> None:
@@ -327,7 +328,7 @@ def write_collection(path: str | Path, meta_paths: list[Path], description: str,
         "core:extensions": [extension.DECLARATION],
         "core:streams": streams,
     }}
-    write_text_atomic(path, json.dumps(doc, indent=1), force=force)
+    write_text_atomic(path, jsontext.dumps(doc), force=force)
     return path
 
 

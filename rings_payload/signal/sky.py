@@ -1,4 +1,5 @@
-"""The sky signal at one GEO receiver for one tone, at the receiver's input rate.
+"""The sky signal at one GEO receiver, at the receiver's input rate: every tone of the plan
+and the thermal noise.
 
 Each receiver sees tone k with phase (paper eqs. 6-9, in the time domain)::
 
@@ -19,6 +20,12 @@ residual carrier of power ``cos^2 m`` and data sidebands, a wideband signal comm
 stations (the FX mode's); plus thermal noise: circular complex Gaussian of variance ``D`` per
 input sample when the tone amplitude is ``sqrt(SNR)``, so that after a D-sample average the
 per-sample SNR is ``SNR``.
+
+Evaluating ``c`` exactly (split precision, a Chebyshev series and two trigonometric calls per
+sample and tone) costs ~50 ns a sample; :func:`add_tones` does it at six points per block of
+:data:`ANCHOR_SAMPLES` and runs a quadratic phase between them as a phasor recursion
+(``p <- p r``, ``r <- r rr``), checked per block against the exact phase, for ~2 ns a sample
+and tone.  ``exact=True`` keeps the per-sample evaluation (:func:`_sky_multi`).
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import math
 import numpy as np
 from numba import njit, uint64
 
-from ..geometry.delaypoly import DelayPolynomial, cycles_at, series_at
+from ..geometry.delaypoly import DelayPolynomial, series_at
 from ..splitphase import frac_product
 
 
@@ -60,28 +67,23 @@ def data_level(u, seed):
     return (1.0 - w) * d0 + w * symbol(int(i) + 1, seed)
 
 
-@njit(cache=True)
-def _sky(t, x_lo, f, y, phi_cycles, amp, t_lo, h, tau0, coef, if_c0, if_step, n0,
-         mod_cycles, sym_rate, sym_seed, out):
-    for n in range(t.size):
-        cyc, dtau = cycles_at(f, t[n], t_lo, h, tau0, coef)
-        c = -cyc + y * f * (t[n] - dtau) + phi_cycles
-        if sym_rate > 0.0:  # telemetry: the symbol sent at emission time t - dtau (+ const)
-            c += mod_cycles * data_level((t[n] - dtau) * sym_rate, sym_seed)
-        if x_lo.size:
-            c -= f * x_lo[n]
-        if if_step != 0.0:  # IF offset: f_IF T_n = f_IF T_0 + (f_IF / f_s) (n0 + n)
-            c += if_c0 + frac_product(float(n0 + n), if_step)
-        c = c - math.floor(c)
-        ph = 2.0 * math.pi * c
-        out[n] += amp * complex(math.cos(ph), math.sin(ph))
+@njit(cache=True, inline="always")
+def _tone_cycles(fp, f, q, dtau, t, y, phi, x, if_c0, if_step, npos):
+    """Tone phase (cycles in [0, 1), before modulation) for one sample: ``fp`` is
+    ``frac(f tau0[i])``, ``q`` the series of interval ``i``, ``t`` the true time, ``x`` the
+    clock error, ``npos`` the sample position whose IF phase ``f_IF T`` is added."""
+    c = -(fp + f * q) + y * f * (t - dtau) + phi - f * x
+    if if_step != 0.0:  # IF offset: f_IF T_n = f_IF T_0 + (f_IF / f_s) (n0 + n)
+        c += if_c0 + frac_product(npos, if_step)
+    return c - math.floor(c)
 
 
 @njit(cache=True)
 def _sky_multi(t, x_lo, f, y, phi_cycles, amp, t_lo, h, tau0, coef, if_c0, if_step, n0,
                mod_cycles, sym_rate, sym_seed, out):
-    """:func:`_sky` for several tones seen through one delay model: the series is evaluated
-    once per sample, and each tone's ``frac(f tau0[i])`` once per polynomial interval."""
+    """The reference synthesis, every phase evaluated at every sample: true times ``t``,
+    clock errors ``x_lo`` (empty: none); the series once per sample, each tone's
+    ``frac(f tau0[i])`` once per polynomial interval."""
     nt = f.size
     fp = np.zeros(nt)
     last = -1
@@ -92,78 +94,231 @@ def _sky_multi(t, x_lo, f, y, phi_cycles, amp, t_lo, h, tau0, coef, if_c0, if_st
                 fp[k] = frac_product(f[k], tau0[i])
             last = i
         dtau = tau0[i] + q
+        xn = x_lo[n] if x_lo.size else 0.0
         acc = 0.0 + 0.0j
         for k in range(nt):
-            c = -(fp[k] + f[k] * q) + y * f[k] * (t[n] - dtau) + phi_cycles[k]
-            if sym_rate[k] > 0.0:
+            c = _tone_cycles(fp[k], f[k], q, dtau, t[n], y, phi_cycles[k], xn, if_c0[k],
+                             if_step[k], float(n0 + n))
+            if sym_rate[k] > 0.0:  # telemetry: the symbol sent at emission time t - dtau
                 c += mod_cycles[k] * data_level((t[n] - dtau) * sym_rate[k], sym_seed[k])
-            if x_lo.size:
-                c -= f[k] * x_lo[n]
-            if if_step[k] != 0.0:
-                c += if_c0[k] + frac_product(float(n0 + n), if_step[k])
-            c = c - math.floor(c)
             ph = 2.0 * math.pi * c
             acc += amp[k] * complex(math.cos(ph), math.sin(ph))
         out[n] += acc
 
 
-def add_tones(out: np.ndarray, tones: list, t_true_s: np.ndarray,
-              x_clock_s: np.ndarray | None, if_hz: list[float], sample_rate_hz: float,
-              n0: int, t0_station_s: float) -> None:
-    """``SkyTone.add_to`` for all ``tones`` of one station at once (they share its delay
-    model); the same phases, evaluated once per sample where they can be shared."""
+# Anchored synthesis (the production path): per block of ANCHOR_SAMPLES samples the exact
+# phase of each tone is evaluated at offsets 0, 1, L/4, L/2, 3L/4 and L; a quadratic in the
+# sample index through 0, L/2 and L is then run as a phasor recursion (two complex products
+# per sample and tone), after checking it against the exact phase at L/4 and 3L/4.
+ANCHOR_SAMPLES = 512
+# Largest difference between the quadratic and the exact phase, in cycles, for a block to be
+# synthesised by recursion; blocks beyond it (a clock time or frequency jump inside them) are
+# evaluated sample by sample with _sky_multi.  For smooth delays the difference is ~1e-12
+# cycles (the cubic term of a GEO light time over 4 ms at 32 GHz, and float64 rounding).
+PHASE_TOL_CYCLES = 1e-8
+_OFFS = (0.0, 1.0, 0.25, 0.5, 0.75, 1.0)  # 1.0 at index 1 is one sample, the rest are x L
+
+
+@njit(cache=True, inline="always")
+def _wrap(c):
+    return c - math.floor(c + 0.5)
+
+
+@njit(cache=True)
+def _sky_anchored(count, T0, rate, n0, x_anch, f, y, phi_cycles, amp, t_lo, h, tau0, coef,
+                  if_c0, if_step, mod_cycles, sym_rate, sym_seed, L, tol, out, bad):
+    nt = f.size
+    nb = bad.size
+    c = np.empty((6, nt))
+    u = np.empty((6, nt))
+    p = np.empty(nt, dtype=np.complex128)
+    r = np.empty(nt, dtype=np.complex128)
+    rr = np.empty(nt, dtype=np.complex128)
+    mu = np.empty(nt)
+    mc = np.empty(nt, dtype=np.complex128)
+    d = np.empty(4)
+    qa = np.empty(4, dtype=np.complex128)
+    wa = np.empty(4, dtype=np.complex128)
+    alpha_a = np.empty(nt)
+    beta_a = np.empty(nt)
+    for k in range(nt):  # the modulation phasor for d = +1 (d = -1: its conjugate)
+        mc[k] = complex(math.cos(2.0 * math.pi * mod_cycles[k]),
+                        math.sin(2.0 * math.pi * mod_cycles[k]))
+    tp = 2.0 * math.pi
+    for b in range(nb):
+        s = b * L
+        lb = min(L, count - s)
+        for j in range(6):
+            o = _OFFS[j] if j == 1 else _OFFS[j] * lb
+            npos = float(n0 + s) + o
+            xj = x_anch[6 * b + j]
+            t = T0 + npos / rate - xj
+            i, q = series_at(t, t_lo, h, tau0, coef)
+            dtau = tau0[i] + q
+            for k in range(nt):
+                c[j, k] = _tone_cycles(frac_product(f[k], tau0[i]), f[k], q, dtau, t, y,
+                                       phi_cycles[k], xj, if_c0[k], if_step[k], npos)
+                u[j, k] = (t - dtau) * sym_rate[k]
+        ok = True
+        for k in range(nt):
+            nu = _wrap(c[1, k] - c[0, k])  # cycles per sample, |nu| < 1/2 inside the band
+            for j in range(4):
+                o = _OFFS[2 + j] * lb
+                d[j] = nu * o + _wrap(c[2 + j, k] - c[0, k] - nu * o)
+            # c(n) = c0 + beta n + alpha n^2 through n = L/2 (d[1]) and n = L (d[3])
+            alpha = 2.0 * (d[3] - 2.0 * d[1]) / (lb * lb)
+            beta = (4.0 * d[1] - d[3]) / lb
+            for j in (0, 2):
+                o = _OFFS[2 + j] * lb
+                if abs(beta * o + alpha * o * o - d[j]) > tol:
+                    ok = False
+            mu[k] = (u[5, k] - u[0, k]) / lb
+            if abs(u[0, k] + mu[k] * 0.5 * lb - u[3, k]) > tol:
+                ok = False
+            alpha_a[k], beta_a[k] = alpha, beta
+            p[k] = complex(math.cos(tp * c[0, k]), math.sin(tp * c[0, k])) * amp[k]
+            g = tp * (beta + alpha)
+            r[k] = complex(math.cos(g), math.sin(g))
+            g = tp * 2.0 * alpha
+            rr[k] = complex(math.cos(g), math.sin(g))
+        if not ok:
+            bad[b] = True
+            continue
+        for k in range(nt):  # tone by tone: the recursion's state stays in registers
+            pk, rk, rrk = p[k], r[k], rr[k]
+            if sym_rate[k] > 0.0:
+                u0, muk, mck, seed = u[0, k], mu[k], mc[k], sym_seed[k]
+                for n in range(lb):
+                    dl = data_level(u0 + muk * n, seed)
+                    if dl == 1.0:
+                        v = pk * mck
+                    elif dl == -1.0:
+                        v = pk * mck.conjugate()
+                    else:
+                        g = tp * mod_cycles[k] * dl
+                        v = pk * complex(math.cos(g), math.sin(g))
+                    out[s + n] += v
+                    pk *= rk
+                    rk *= rrk
+            else:  # four interleaved chains (n = q m + j): four times the parallelism
+                m = lb // 4
+                c0, be, al = c[0, k], beta_a[k], alpha_a[k]
+                for ch in range(4):
+                    n_c = ch * m
+                    g = tp * (c0 + (be + al * n_c) * n_c)
+                    qa[ch] = complex(math.cos(g), math.sin(g)) * amp[k]
+                    g = tp * (be + al * (2 * n_c + 1))
+                    wa[ch] = complex(math.cos(g), math.sin(g))
+                _chains4(out, s, lb, qa, wa, rrk)
+
+
+@njit(cache=True)
+def _chains4(out, s, lb, qa, wa, rr):
+    """``out[s + n] += q_n`` for ``n < lb``, ``q_{n+1} = q_n w_n``, ``w_{n+1} = w_n rr``, run
+    as four independent chains starting at ``n = c m`` (``m = lb // 4``; chain ``c``'s
+    ``q, w`` there in ``qa[c], wa[c]``): a single chain waits on its own product every
+    sample, four keep the multipliers busy (2.5x)."""
+    m = lb // 4
+    q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
+    w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
+    for j in range(m):
+        out[s + j] += q0
+        out[s + m + j] += q1
+        out[s + 2 * m + j] += q2
+        out[s + 3 * m + j] += q3
+        q0 *= w0
+        q1 *= w1
+        q2 *= w2
+        q3 *= w3
+        w0 *= rr
+        w1 *= rr
+        w2 *= rr
+        w3 *= rr
+    for n in range(4 * m, lb):  # chain 3 goes on past its quarter
+        out[s + n] += q3
+        q3 *= w3
+        w3 *= rr
+
+
+def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: float, n0: int,
+              clock=None, if_hz: list[float] | None = None, exact: bool = False) -> None:
+    """Add all ``tones`` of one station (they share its delay model) to ``out``, sampled at
+    the station times ``T_n = t_ref_s + (n0 + n) / sample_rate_hz`` by a receiver whose clock
+    (and LO) is ahead by ``clock.x_s(T)`` (None: a perfect clock), each tone at its IF
+    offset ``if_hz`` from the LO (phase ``f_IF T_n``, formed as
+    ``frac(f_IF t_ref) + frac((n0 + n) f_IF / f_s)``).
+
+    ``exact``: every phase at every sample (:func:`_sky_multi`, the reference); otherwise
+    the anchored recursion (module notes above; agreement to :data:`PHASE_TOL_CYCLES`,
+    tested).  The true time of a sample is ``t = T - x(T)`` (``x`` evaluated at the station
+    time: the difference is ``x x'``, below 1e-20 s for the clocks modelled)."""
+    count = out.size
+    if count == 0:
+        return
     d = tones[0].delay
-    t = np.ascontiguousarray(t_true_s, dtype=float)
-    x = np.zeros(0) if x_clock_s is None else np.ascontiguousarray(x_clock_s, dtype=float)
     arr = lambda v, dt=float: np.array(v, dtype=dt)  # noqa: E731
-    _sky_multi(t, x, arr([tn.freq_hz for tn in tones]), tones[0].y,
-               arr([tn.phase_cycles for tn in tones]), arr([tn.amplitude for tn in tones]),
-               d.t_lo_s, d.h_s, d.tau0_s, d.coef,
-               arr([(fi * t0_station_s) % 1.0 for fi in if_hz]),
-               arr([fi / sample_rate_hz for fi in if_hz]), int(n0),
-               arr([tn.mod_cycles for tn in tones]), arr([tn.symbol_rate_hz for tn in tones]),
-               arr([tn.symbol_seed for tn in tones], np.int64), out)
+    if_hz = [0.0] * len(tones) if if_hz is None else if_hz
+    f = arr([tn.freq_hz for tn in tones])
+    phi = arr([tn.phase_cycles for tn in tones])
+    amp = arr([tn.amplitude for tn in tones])
+    if_c0 = arr([(fi * t_ref_s) % 1.0 for fi in if_hz])
+    if_step = arr([fi / sample_rate_hz for fi in if_hz])
+    mod = (arr([tn.mod_cycles for tn in tones]), arr([tn.symbol_rate_hz for tn in tones]),
+           arr([tn.symbol_seed for tn in tones], np.int64))
+
+    def reference(a: int, b: int) -> None:
+        T = t_ref_s + (n0 + np.arange(a, b, dtype=float)) / sample_rate_hz
+        x = np.zeros(0) if clock is None else np.ascontiguousarray(clock.x_s(T), dtype=float)
+        t = T if clock is None else T - x
+        _sky_multi(t, x, f, tones[0].y, phi, amp, d.t_lo_s, d.h_s, d.tau0_s, d.coef, if_c0,
+                   if_step, int(n0) + a, *mod, out[a:b])
+
+    if exact:
+        reference(0, count)
+        return
+    L = ANCHOR_SAMPLES
+    nb = -(-count // L)
+    lb = np.minimum(L, count - L * np.arange(nb)).astype(float)
+    offs = L * np.arange(nb)[:, None] + np.array(_OFFS)[None, :] * lb[:, None]
+    offs[:, 1] = L * np.arange(nb) + 1.0
+    if clock is None:
+        x = np.zeros(offs.size)
+    else:
+        x = np.ascontiguousarray(clock.x_s(t_ref_s + (n0 + offs.ravel()) / sample_rate_hz),
+                                 dtype=float)
+    bad = np.zeros(nb, dtype=np.bool_)
+    _sky_anchored(count, float(t_ref_s), float(sample_rate_hz), int(n0), x, f, tones[0].y,
+                  phi, amp, d.t_lo_s, d.h_s, d.tau0_s, d.coef, if_c0, if_step, *mod, L,
+                  PHASE_TOL_CYCLES, out, bad)
+    for b in np.flatnonzero(bad):
+        reference(int(b) * L, min(count, (int(b) + 1) * L))
 
 
 class SkyTone:
-    """Generator of one station's view of one tone (signal and thermal noise)."""
+    """One tone as one station sees it: frequency, delay model, amplitude, the spacecraft
+    oscillator's offset, the common transmitter phase and any telemetry modulation."""
 
     def __init__(self, freq_hz: float, delay: DelayPolynomial, amplitude: float,
-                 noise_var: float, frac_freq_offset: float, phase_rad: float,
-                 rng: np.random.Generator | None, mod_index_rad: float = 0.0,
+                 frac_freq_offset: float, phase_rad: float, mod_index_rad: float = 0.0,
                  symbol_rate_hz: float = 0.0, symbol_seed: int = 0):
         self.mod_cycles = mod_index_rad / (2 * np.pi)
         self.symbol_rate_hz, self.symbol_seed = float(symbol_rate_hz), int(symbol_seed)
-        self.freq_hz, self.delay = float(freq_hz), delay
-        self.amplitude, self.noise_var = float(amplitude), float(noise_var)
+        self.freq_hz, self.delay, self.amplitude = float(freq_hz), delay, float(amplitude)
         self.y, self.phase_cycles = float(frac_freq_offset), (phase_rad / (2 * np.pi)) % 1.0
-        self.rng = rng
-
-    def block(self, t_true_s: np.ndarray, x_clock_s: np.ndarray | None = None) -> np.ndarray:
-        """Samples taken at true times ``t_true_s`` by a receiver whose clock (and LO) is
-        ahead by ``x_clock_s`` (None: a perfect clock)."""
-        t = np.ascontiguousarray(t_true_s, dtype=float)
-        out = np.zeros(t.size, dtype=np.complex128)
-        self.add_to(out, t, x_clock_s)
-        if self.rng is not None and self.noise_var > 0:
-            out += thermal_noise(self.rng, t.size, self.noise_var)
-        return out
-
-    def add_to(self, out: np.ndarray, t_true_s: np.ndarray, x_clock_s: np.ndarray | None = None,
-               if_hz: float = 0.0, sample_rate_hz: float = 1.0, n0: int = 0,
-               t0_station_s: float = 0.0) -> None:
-        """Add the tone (no noise) to ``out``.  With ``if_hz``, the tone sits at that
-        offset from the LO: the extra phase ``f_IF T`` is taken at the station times
-        ``T_n = t0_station_s + (n0 + n) / sample_rate_hz`` of the samples."""
-        t = np.ascontiguousarray(t_true_s, dtype=float)
-        x = np.zeros(0) if x_clock_s is None else np.ascontiguousarray(x_clock_s, dtype=float)
-        d = self.delay
-        if_c0 = (if_hz * t0_station_s) % 1.0
-        _sky(t, x, self.freq_hz, self.y, self.phase_cycles, self.amplitude, d.t_lo_s, d.h_s,
-             d.tau0_s, d.coef, if_c0, if_hz / sample_rate_hz, int(n0), self.mod_cycles,
-             self.symbol_rate_hz, self.symbol_seed, out)
 
 
-def thermal_noise(rng: np.random.Generator, count: int, variance: float) -> np.ndarray:
-    """Circular complex Gaussian noise of the given variance per sample."""
-    return rng.standard_normal(2 * count).view(np.complex128) * math.sqrt(variance / 2.0)
+@njit(cache=True)
+def _add_noise(rng, sigma, out):
+    for n in range(out.size):
+        re = rng.standard_normal()
+        im = rng.standard_normal()
+        out[n] += complex(re * sigma, im * sigma)
+
+
+def add_thermal_noise(out: np.ndarray, rng: np.random.Generator, variance: float) -> None:
+    """Add circular complex Gaussian noise of ``variance`` per sample to ``out`` (complex128),
+    in place: real and imaginary parts ``N(0, variance / 2)`` taken alternately from
+    ``rng.standard_normal`` (numba's implementation of numpy's ziggurat on ``rng``'s bit
+    generator: the same numbers as ``rng.standard_normal(2 * out.size)``, tested, without the
+    temporary arrays)."""
+    _add_noise(rng, math.sqrt(variance / 2.0), out)
