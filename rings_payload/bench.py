@@ -121,9 +121,10 @@ def fx_bench(duration_s: float = 4.0, repeat: int = 2) -> dict:
         run = generate(sc, d)
         res = fx_correlate([run["collection"]])  # warm
         t_fx = _best(lambda: fx_correlate([run["collection"]]), repeat)
-    n = res.n_ap * res.fft_len  # samples per stream that entered the FX
+    rows = res.n_ap * res.segments_per_ap  # FFT segments per stream that entered the FX
+    n = rows * res.fft_len
     x = (np.random.default_rng(0).standard_normal(2 * n)).view(np.complex128).reshape(
-        res.n_ap, res.fft_len)
+        rows, res.fft_len)
     t_fft = _best(lambda: (sfft.fft(x, axis=1), sfft.fft(x, axis=1)), repeat)
     return {"fx_samples_per_stream": n, "fx_msps_per_stream": n / t_fx / 1e6,
             "fft_msps_per_stream": n / t_fft / 1e6, "fx_ratio_to_fft": t_fft / t_fx,

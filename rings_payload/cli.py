@@ -231,11 +231,15 @@ def _fmt_summary(s: dict) -> str:
 @click.option("--tone", default=None, help="fx: the channel to correlate (default: the first)")
 @click.option("--ap-s", type=click.FloatRange(1e-4, 60.0), default=0.05, show_default=True,
               help="fx: accumulation period")
+@click.option("--fft-len", type=click.Choice([str(1 << k) for k in range(4, 17)]),
+              default="1024", show_default=True,
+              help="fx: FFT length = spectral channels per visibility")
 @click.option("--scheduler", default=None,
               help="fx: dask scheduler address for the accumulation periods")
 @click.option("--workers", type=click.IntRange(0, 256), default=0, show_default=True,
               help="fx: local Dask workers (0: serial)")
-def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, scheduler, workers):
+def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len, scheduler,
+                  workers):
     """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle."""
     if mode == "fx":
         from .atomic import refuse_existing
@@ -244,8 +248,8 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, schedule
         from .truth import Truth
 
         refuse_existing([out], force)
-        res = fx_correlate(list(inputs), tone=tone, ap_s=ap_s, scheduler=scheduler,
-                           workers=workers)
+        res = fx_correlate(list(inputs), tone=tone, ap_s=ap_s, fft_len=int(fft_len),
+                           scheduler=scheduler, workers=workers)
         summary = res.summary(Truth.load(truth) if truth else None)
         res.write(out, force)
         if as_json:

@@ -9,6 +9,7 @@ import math
 
 import h5py
 import numpy as np
+import pytest
 from click.testing import CliRunner
 from conftest import short
 from scipy.stats import chi2
@@ -88,3 +89,46 @@ def test_fx_on_a_dask_local_cluster_gives_the_serial_numbers(tmp_path):
     b = fx_correlate([run["collection"]], workers=2, aps_per_task=16)
     assert np.array_equal(a.visibilities, b.visibilities)
     assert a.delay_s == b.delay_s and a.sigma_s == b.sigma_s
+
+
+def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
+    """The FX rotation by phasor recursion between exact anchors equals the per-sample
+    rotation to ROT_TOL_CYCLES (|difference| <= 2 pi tol |x|) over whole recordings of both
+    stations, one of whose clocks jumps by 40 ns (the ground models the jump: blocks across
+    it fail their check and are rotated sample by sample, identically)."""
+    from rings_payload.correlator import fx
+    from rings_payload.correlator.pipeline import _setup
+
+    run = generate(_scn(faults={"clock_step_s": 4e-8, "clock_step_at_s": 1.7}), tmp_path)
+    su = _setup([str(run["collection"])], None, 1)
+    assert any(c.jump_kind == "time" for c in su.clocks)
+    n = 4096
+    for j in range(2):
+        rec = su.rs.recs[(j, 0)]
+        starts = np.arange(rec.n_samples // n, dtype=np.int64) * n
+        got = fx.rotate_aps(rec, su.gm.delay[j], su.clocks[j], starts, n)
+        want = np.stack([fx.residual(rec, su.gm.delay[j], su.clocks[j], int(s), n)
+                         for s in starts])
+        x = np.abs(np.stack([rec.samples(int(s), n) for s in starts]))
+        assert np.all(np.abs(got - want) <= 2 * np.pi * fx.ROT_TOL_CYCLES * x + 1e-9)
+        if su.clocks[j].jump_kind:  # a block across the jump was rotated exactly
+            assert np.any(np.all((np.abs(got - want) == 0).reshape(-1, fx.ROT_BLOCK), axis=1))
+
+
+@pytest.mark.parametrize("n", [16, 256, 1024, 4096])
+def test_cross_spectrum_kernel_equals_its_formula(n):
+    """The cross-spectrum kernel (fractional-delay phasor by recursion, exact every 256
+    bins, four chains) equals Z1 conj(Z2) exp(-2 pi j f_k delta / f_s) summed per AP row,
+    with f_k in FFT order, to float64 rounding."""
+    from rings_payload.correlator.fx import _cross_acc
+
+    rng = np.random.default_rng(n)
+    Z1 = rng.standard_normal((5, 2 * n)).view(complex)
+    Z2 = rng.standard_normal((5, 2 * n)).view(complex)
+    delta = rng.uniform(-0.5, 0.5, 5)
+    row = np.array([0, 0, 1, 2, 2])
+    V = np.zeros((3, n), dtype=complex)
+    _cross_acc(Z1, Z2, delta, row, V)
+    W = Z1 * np.conj(Z2) * np.exp(-2j * np.pi * np.fft.fftfreq(n)[None, :] * delta[:, None])
+    want = np.stack([W[0] + W[1], W[2], W[3] + W[4]])
+    assert np.abs(V - want).max() < 1e-13 * np.abs(want).max()

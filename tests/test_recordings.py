@@ -155,3 +155,22 @@ def test_readable_json_parses_to_the_same_object():
     assert "\n" in text and '"a": [1, 2.5, -3e-300, null, true, "x\\u00e9\\"\\n"]' in text
     assert json.loads(jsontext.dumps([], default=float)) == []
     assert json.loads(jsontext.dumps(np.float32(1.5), default=float)) == 1.5
+
+
+def test_a_data_file_changed_after_it_was_verified_is_caught(tmp_path):
+    """open_recording checks core:sha512; a file this process verified is not read again
+    while unchanged, but a same-size edit afterwards (a new modification time) is caught."""
+    import os
+
+    run = generate(short(session={"duration_s": 2.0}), tmp_path)
+    meta = run["recordings"][0]
+    open_recording(meta)
+    open_recording(meta)  # cached: the same answer
+    data = meta.with_name(meta.name.replace(".sigmf-meta", ".sigmf-data"))
+    b = bytearray(data.read_bytes())
+    b[10] ^= 1
+    st = os.stat(data)
+    data.write_bytes(bytes(b))
+    os.utime(data, ns=(st.st_atime_ns, st.st_mtime_ns + 1000))
+    with pytest.raises(RecordingError, match="SHA-512 does not match"):
+        open_recording(meta)

@@ -38,13 +38,15 @@ class GroundModel:
             for e in self.eph
         ]
 
-    def t2_of(self, t1_s: float) -> float:
-        """Station-2 reception time of the wavefront station 1 received at ``t1_s``."""
-        d1 = self.delay[0](t1_s)[0]
-        u = 0.0
+    def t2_of(self, t1_s):
+        """Station-2 reception time of the wavefront station 1 received at ``t1_s`` (a float,
+        or an array of them)."""
+        t = np.atleast_1d(np.asarray(t1_s, dtype=float))
+        d1 = self.delay[0](t)
+        u = np.zeros_like(t)
         for _ in range(5):
-            u = self.delay[1](t1_s + u)[0] - d1
-        return t1_s + u
+            u = self.delay[1](t + u) - d1
+        return float(t[0] + u[0]) if np.ndim(t1_s) == 0 else t + u
 
     def delay_rate(self, j: int, t_s: float) -> float:
         return float(self.delay[j](t_s, deriv=1)[0])

@@ -1,8 +1,10 @@
 """FX correlation of one channel of the two stations, as DiFX does it, for wideband signals
 (a telemetry-modulated carrier: ``modulation = "pm-bpsk"`` in the tone plan).
 
-For each accumulation period (AP) of ``N`` samples of station 1 (true times ``t1`` through
-the ground's clock estimate):
+Station 1's recording is cut in FFT segments of ``N`` samples (``fft_len``, ``N`` spectral
+channels over the complex band ``f_s``), grouped ``S`` at a time into accumulation periods
+(APs, ``S = round(ap_s f_s / N)``).  For each segment (true times ``t1`` through the ground's
+clock estimate):
 
 1. **Fringe rotation**, per sample and per station, with the a-priori model (the logged NCO
    phase and the a-priori delay, as the tone correlator does)::
@@ -10,24 +12,31 @@ the ground's clock estimate):
        z_j(T) = x_j(T) exp(+2 pi j [psi_j(T) + f (dtau_j(t_hat) + x_hat_j(T))])
 
    leaving each station's signal at baseband with only the residual (true minus a-priori)
-   delay in it.
-2. **Delay alignment**: the a-priori wavefront that reaches station 1 at the AP centre
-   ``t1c`` reaches station 2 at ``t2c = t2(t1c)``; its sample position in station 2's
-   recording is ``c2``; station 2's AP starts at the integer part of the offset, and the
-   fractional part ``delta`` (samples) is corrected after the FFT:
+   delay in it.  The phase is evaluated exactly at 6 anchors per 512 samples and run as a
+   quadratic phasor recursion between them (:mod:`rings_payload.phasor`; blocks across a
+   kink of the NCO model or a clock jump are rotated sample by sample): agreement with the
+   per-sample rotation to :data:`ROT_TOL_CYCLES`, tested.
+2. **Delay alignment** (per segment, as DiFX evaluates its delay model per FFT): the
+   a-priori wavefront that reaches station 1 at the segment centre ``t1c`` reaches station 2
+   at ``t2c = t2(t1c)``; its sample position in station 2's stream is ``c2``; station 2's
+   segment starts at the integer part of ``c2 - (N - 1)/2``, and the fractional part
+   ``delta`` (samples) is corrected after the FFT:
    ``Z2(f) <- Z2(f) exp(+2 pi j f delta / f_s)`` (``x(n + delta) <-> X(f) e^{+2 pi j f delta}``).
-3. **Cross power spectrum** per AP: ``V_a(f) = Z1(f) conj(Z2(f))``, written to HDF5.
+3. **Cross power spectrum**: ``V(f) = Z1(f) conj(Z2(f))`` averaged over the AP's segments
+   (``V_a``, one row per AP, written to HDF5).
 4. **Fringe fit**: the AP-averaged ``V(f)`` has phase ``phi0 + 2 pi f tau_r`` for a residual
    delay ``tau_r`` (station 2's signal late by ``tau_r`` relative to the model).  Delay and
-   fringe rate are searched together (the peak of the FFT over APs of the lag spectra), the
-   rate is stopped, and ``tau_r`` is the peak of the coherent sum
-   ``|sum_f V(f) e^{-2 pi j f tau}|`` (the lag function 16x interpolated, parabolic peak):
-   the matched-filter delay estimator.  Its formal sigma is the scatter of the same estimate
-   over 8 groups of APs divided by sqrt(8).  The residual rate is refined by a line through
-   the AP phases.
+   fringe rate are searched together (the peak of the FFT over APs of the lag spectra of
+   ``V``, averaged to at most 256 spectral points); the rate is refined by a line through
+   the AP phases (that rate stopped, that delay removed) and stopped; ``tau_r`` is the peak
+   of the coherent sum ``|sum_f V(f) e^{-2 pi j f tau}|`` (the lag function 16x
+   interpolated, parabolic peak): the matched-filter delay estimator.  Its formal sigma is
+   the scatter of the same estimate over 8 groups of APs divided by sqrt(8).  The lag search
+   spans ``+/-N/(2 f_s)`` and the fringe-rate search ``+/-1/(2 S N / f_s)``.
 
-The measured differential delay is ``t1c - t2c - tau_r``.  APs touching lost data are
-skipped.
+The measured differential delay is ``t1c - t2c - tau_r``.  Segments touching lost data are
+skipped, APs with none left too.  Memory: a task holds its APs' segments (``aps_per_task x
+S x N`` samples per station); the result holds ``n_ap x N`` visibilities.
 
 Validated (tests/test_fx.py) with the fast receiver, a 100 kHz channel and ~20 ksym/s
 telemetry: noiseless, the residual is recovered to a few ns out of ~160 ns; with noise the
@@ -46,19 +55,82 @@ from scipy import fft as sfft
 
 from ..errors import RecordingError
 from ..geometry.delaypoly import cycles_at
+from ..phasor import anchor_offsets, chains_mul, fit_block
 from ..receiver import nco_from_meta
 from .pipeline import _setup
-from .tonephase import global_index, sample_times
+from .tonephase import file_at, global_at, sample_times
 
 
 @njit(cache=True)
 def _rotate(x, t, psi, xh, f, d_lo, d_h, tau0, coef, out):
+    """The reference rotation, every phase evaluated at every sample."""
     for n in range(x.size):
         th = t[n] - xh[n]
         dc = cycles_at(f, th, d_lo, d_h, tau0, coef)[0] + f * xh[n]
         c = psi[n] - math.floor(psi[n]) + dc
         ph = 2.0 * math.pi * (c - math.floor(c))
         out[n] = x[n] * complex(math.cos(ph), math.sin(ph))
+
+
+ROT_BLOCK = 512  # samples between exact anchors of the fringe rotation
+ROT_TOL_CYCLES = 1e-8  # largest quadratic-vs-exact phase difference at the check anchors
+BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
+
+
+@njit(cache=True)
+def _rotate_aps(raw, starts, n, L, c_anch, tol, out, bad):
+    """Row ``a`` of ``out``: the ``n`` samples of file index ``starts[a]`` on (``raw``: the
+    interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6);
+    blocks failing the check are flagged in ``bad``."""
+    for a in range(starts.size):
+        for b in range(c_anch.shape[1]):
+            s = b * L
+            lb = min(L, n - s)
+            ok, c0, beta, alpha = fit_block(c_anch[a, b], lb, tol)
+            if ok:
+                chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
+            else:
+                bad[a, b] = True
+
+
+@njit(cache=True)
+def _cross_acc(Z1, Z2, delta, row, V):
+    """``V[row[a], k] += Z1[a, k] conj(Z2[a, k]) exp(-2 pi j f_k delta[a] / f_s)`` (``f_k``
+    in FFT order): the fractional-delay phasor exact at the start of every 256 bins and by
+    recursion in four chains between."""
+    nap, n = Z1.shape
+    B = min(256, n // 2)
+    m = B // 4
+    for a in range(nap):
+        d = -2.0 * math.pi * delta[a] / n  # radians per bin
+        step = complex(math.cos(d), math.sin(d))
+        r = row[a]
+        for k0 in range(0, n, B):
+            kk = k0 if k0 < n // 2 else k0 - n  # bins never straddle n/2 (B divides n/2)
+            g0, g1, g2, g3 = d * kk, d * (kk + m), d * (kk + 2 * m), d * (kk + 3 * m)
+            p0 = complex(math.cos(g0), math.sin(g0))
+            p1 = complex(math.cos(g1), math.sin(g1))
+            p2 = complex(math.cos(g2), math.sin(g2))
+            p3 = complex(math.cos(g3), math.sin(g3))
+            for j in range(m):
+                k = k0 + j
+                V[r, k] += Z1[a, k] * Z2[a, k].conjugate() * p0
+                V[r, k + m] += Z1[a, k + m] * Z2[a, k + m].conjugate() * p1
+                V[r, k + 2 * m] += Z1[a, k + 2 * m] * Z2[a, k + 2 * m].conjugate() * p2
+                V[r, k + 3 * m] += Z1[a, k + 3 * m] * Z2[a, k + 3 * m].conjugate() * p3
+                p0 *= step
+                p1 *= step
+                p2 *= step
+                p3 *= step
+
+
+@njit(cache=True)
+def _power(V, out):
+    """``out[k] = sum_a |V[a, k]|^2``."""
+    for a in range(V.shape[0]):
+        for k in range(V.shape[1]):
+            v = V[a, k]
+            out[k] += v.real * v.real + v.imag * v.imag
 
 
 GROUPS = 8  # AP groups whose estimates' scatter gives the formal sigma
@@ -83,7 +155,8 @@ def _lag_peak(vm: np.ndarray, fs: float) -> float:
 
 
 def residual(rec, delay, clock, start: int, count: int) -> np.ndarray:
-    """Fringe-rotated samples ``z`` of file samples ``start .. start+count-1``."""
+    """Fringe-rotated samples ``z`` of file samples ``start .. start+count-1``, every phase
+    evaluated at every sample (the reference of :func:`rotate_aps`)."""
     x = rec.samples(start, count)
     t = sample_times(rec, start, count)
     nco = nco_from_meta(rec.glob["rings:nco"])
@@ -94,11 +167,66 @@ def residual(rec, delay, clock, start: int, count: int) -> np.ndarray:
     return out
 
 
-def _contiguous(rec, start: int, count: int) -> bool:
-    if start < 0 or start + count > rec.n_samples:
-        return False
-    g = global_index(rec, start, count)
-    return bool(g[-1] - g[0] == count - 1)
+def rotation_cycles(rec, nco, delay, clock, g) -> np.ndarray:
+    """The rotation phase (cycles, modulo 1) at global sample positions ``g`` (real)."""
+    T = float(rec.glob["rings:time"]["start_s"]) + np.asarray(g, dtype=float) / \
+        rec.sample_rate_hz
+    xh = np.broadcast_to(clock(T), T.shape)
+    f = float(rec.glob["rings:sky_freq_hz"])
+    return nco.cycles(T) + delay.cycles(f, T - xh) + f * xh
+
+
+def _anchors(rec, delay, clock, file_starts: np.ndarray, n: int) -> np.ndarray:
+    """Exact rotation phases ``(nap, blocks, 6)`` at the anchors of each run of ``n``."""
+    nco = nco_from_meta(rec.glob["rings:nco"])
+    offs = anchor_offsets(n, ROT_BLOCK)
+    g0 = global_at(rec, file_starts).astype(float)
+    c = rotation_cycles(rec, nco, delay, clock, (g0[:, None, None] + offs[None]).ravel())
+    return c.reshape(file_starts.size, offs.shape[0], 6)
+
+
+def _rotate_into(rec, delay, clock, file_starts, n, c_anch, out) -> None:
+    bad = np.zeros(c_anch.shape[:2], dtype=np.bool_)
+    raw = np.asarray(rec.raw()).view(np.ndarray)
+    _rotate_aps(raw, file_starts, n, ROT_BLOCK, c_anch, ROT_TOL_CYCLES, out, bad)
+    for a, b in zip(*np.nonzero(bad), strict=True):
+        s = int(b) * ROT_BLOCK
+        lb = min(ROT_BLOCK, n - s)
+        out[a, s: s + lb] = residual(rec, delay, clock, int(file_starts[a]) + s, lb)
+
+
+def rotate_aps(rec, delay, clock, file_starts: np.ndarray, n: int) -> np.ndarray:
+    """Fringe-rotated samples of the contiguous runs ``file_starts[a] .. + n``, one per row
+    (anchored recursion, the exact path where a block fails its check)."""
+    file_starts = np.asarray(file_starts, dtype=np.int64)
+    out = np.empty((file_starts.size, n), dtype=np.complex128)
+    if file_starts.size:
+        _rotate_into(rec, delay, clock, file_starts, n,
+                     _anchors(rec, delay, clock, file_starts, n), out)
+    return out
+
+
+def _segment_plan(su, r1, r2, n: int, segs: np.ndarray):
+    """Per FFT segment of station 1 (file samples ``s n .. s n + n - 1``) that both stations
+    hold whole: the mask of those, station 1's and station 2's file starts, the fractional
+    delay ``delta`` (samples) and the segment centre ``t1c`` (true time)."""
+    fs = r1.sample_rate_hz
+    i1 = segs.astype(np.int64) * n
+    ok = i1 + n <= r1.n_samples
+    i1c = np.minimum(i1, max(r1.n_samples - n, 0))
+    G1 = global_at(r1, i1c)
+    ok &= global_at(r1, i1c + n - 1) - G1 == n - 1
+    half = 0.5 * (n - 1)
+    T1c = float(r1.glob["rings:time"]["start_s"]) + (G1 + half) / fs
+    t1c = T1c - np.broadcast_to(su.clocks[0](T1c), T1c.shape)
+    t2c = su.gm.t2_of(t1c)
+    T2c = t2c + np.broadcast_to(su.clocks[1](t2c), t2c.shape)
+    p2 = (T2c - float(r2.glob["rings:time"]["start_s"])) * fs - half  # station 2's start
+    G2 = np.round(p2).astype(np.int64)
+    delta = p2 - G2
+    i2 = file_at(r2, G2)
+    ok &= (i2 >= 0) & (file_at(r2, G2 + n - 1) == i2 + n - 1)
+    return ok, i1[ok], i2[ok], delta[ok], t1c[ok]
 
 
 @dataclass
@@ -114,6 +242,7 @@ class FxResult:
     n_ap: int
     ap_s: float
     fft_len: int
+    segments_per_ap: int
     freqs_hz: np.ndarray
     ap_t1_s: np.ndarray
     visibilities: np.ndarray  # (n_ap, fft_len) cross power spectra, fftshifted order
@@ -125,7 +254,8 @@ class FxResult:
              "apriori_delay_s": self.apriori_delay_s,
              "residual_delay_s": self.residual_delay_s,
              "residual_rate_hz": self.residual_rate_hz, "t1_s": self.t1_s, "n_ap": self.n_ap,
-             "ap_s": self.ap_s, "fft_len": self.fft_len, "fringe_snr": self.snr}
+             "ap_s": self.ap_s, "fft_len": self.fft_len,
+             "segments_per_ap": self.segments_per_ap, "fringe_snr": self.snr}
         if truth is not None:
             d["delay_true_s"] = float(truth.delay_at(self.t1_s))
             d["delay_error_s"] = self.delay_s - d["delay_true_s"]
@@ -160,54 +290,60 @@ def _pick(rs, tone):
                          + ", ".join(names))
 
 
-def _ap_len(fs: float, ap_s: float) -> int:
-    return 1 << max(4, int(round(math.log2(max(ap_s * fs, 16)))))
+def _lengths(fs: float, ap_s: float, fft_len: int) -> tuple[int, int]:
+    """``(N, S)``: the FFT length and the segments per AP (at least 1)."""
+    return fft_len, max(1, int(round(ap_s * fs / fft_len)))
 
 
-def ap_task(task: dict) -> tuple[list, list]:
-    """Cross spectra of the APs ``task['aps']`` (a picklable unit of work: each task opens
-    the recordings itself, so long correlations split across Dask workers)."""
-    su = _setup(task["inputs"], task["clock_window_s"], task["clock_order"])
+def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
+    """Visibilities ``(n_valid_ap, n)`` (the mean cross spectrum of each AP's valid
+    segments) and AP centres (the mean of their segment centres) of the APs ``aps``."""
     rs, gm = su.rs, su.gm
-    k = _pick(rs, task["tone"])
     r1, r2 = rs.recs[(0, k)], rs.recs[(1, k)]
-    fs = r1.sample_rate_hz
-    n = _ap_len(fs, task["ap_s"])
-    freqs = sfft.fftfreq(n, 1.0 / fs)
-    t_start2 = float(r2.glob["rings:time"]["start_s"])
-    vis, times = [], []
-    for a in task["aps"]:
-        i1 = a * n
-        if not _contiguous(r1, i1, n):
-            continue
-        T1 = sample_times(r1, i1 + (n - 1) // 2, 2)
-        T1c = 0.5 * (T1[0] + T1[1]) if n % 2 == 0 else T1[0]
-        t1c = float(T1c - su.clocks[0](T1c))
-        t2c = float(gm.t2_of(t1c))
-        T2c = t2c + float(su.clocks[1](t2c))
-        c2 = (T2c - t_start2) * fs  # station-2 (global) sample position of the centre
-        c1 = i1 + 0.5 * (n - 1)
-        off = c2 - c1
-        shift = int(round(off))
-        delta = off - shift
-        i2 = i1 + shift
-        if not _contiguous(r2, i2, n):
-            continue
-        z1 = residual(r1, gm.delay[0], su.clocks[0], i1, n)
-        z2 = residual(r2, gm.delay[1], su.clocks[1], i2, n)
-        Z1 = sfft.fft(z1)
-        Z2 = sfft.fft(z2) * np.exp(2j * np.pi * freqs * delta / fs)
-        vis.append(Z1 * np.conj(Z2))
-        times.append(t1c)
-    return vis, times
+    segs = (aps[:, None] * S + np.arange(S)[None, :]).ravel()
+    ok, i1, i2, delta, t1c = _segment_plan(su, r1, r2, n, segs)
+    ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
+    V = np.zeros((aps.size, n), dtype=np.complex128)
+    c1 = _anchors(r1, gm.delay[0], su.clocks[0], i1, n)
+    c2 = _anchors(r2, gm.delay[1], su.clocks[1], i2, n)
+    # batches of ~32k samples per station: rotation, FFT and cross spectrum in cache
+    B = max(1, BATCH_SAMPLES // n)
+    buf1 = np.empty((min(B, i1.size), n), dtype=np.complex128)
+    buf2 = np.empty_like(buf1)
+    for b0 in range(0, i1.size, B):
+        sl = slice(b0, min(b0 + B, i1.size))
+        k = sl.stop - b0
+        z1, z2 = buf1[:k], buf2[:k]
+        _rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1)
+        _rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2)
+        Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
+        Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
+        _cross_acc(Z1, Z2, delta[sl], ap[sl], V)
+    cnt = np.bincount(ap, minlength=aps.size)
+    keep = cnt > 0
+    ta = np.bincount(ap, weights=t1c, minlength=aps.size)
+    return V[keep] / cnt[keep, None], ta[keep] / cnt[keep]
 
 
-def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05,
+def ap_task(task: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Visibilities of the APs ``task['aps']`` (a picklable unit of work: each task opens
+    the recordings itself, so long correlations split across Dask workers)."""
+    su = task.get("setup") or _setup(task["inputs"], task["clock_window_s"],
+                                     task["clock_order"])
+    k = _pick(su.rs, task["tone"])
+    n, S = _lengths(su.rs.recs[(0, k)].sample_rate_hz, task["ap_s"], task["fft_len"])
+    return _aps_spectra(su, k, n, S, np.asarray(task["aps"], dtype=np.int64))
+
+
+def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: int = 1024,
                  clock_window_s: float | None = None, clock_order: int = 1,
                  scheduler: str | None = None, workers: int = 0,
                  aps_per_task: int = 64) -> FxResult:
-    """FX-correlate one channel; with ``workers > 0`` or a ``scheduler`` the accumulation
-    periods are computed on Dask in chunks of ``aps_per_task`` (same numbers as serial)."""
+    """FX-correlate one channel in FFT segments of ``fft_len`` samples averaged over
+    accumulation periods of ``ap_s``; with ``workers > 0`` or a ``scheduler`` the APs are
+    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial)."""
+    if fft_len < 16 or fft_len & (fft_len - 1):
+        raise ValueError(f"fft_len = {fft_len}; accepted: a power of two, at least 16")
     from ..parallel import map_tasks
 
     inputs = [str(x) for x in inputs]
@@ -217,51 +353,68 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05,
     k = _pick(rs, tone)
     r1 = rs.recs[(0, k)]
     fs = r1.sample_rate_hz
-    n = _ap_len(fs, ap_s)
+    n, S = _lengths(fs, ap_s, fft_len)
     freqs = sfft.fftfreq(n, 1.0 / fs)
-    aps = list(range(r1.n_samples // n))
-    base = {"inputs": inputs, "tone": tone, "ap_s": ap_s, "clock_window_s": clock_window_s,
-            "clock_order": clock_order}
+    aps = np.arange(-(-(r1.n_samples // n) // S))
+    base = {"inputs": inputs, "tone": tone, "ap_s": ap_s, "fft_len": n,
+            "clock_window_s": clock_window_s, "clock_order": clock_order}
+    chunks = [aps[i: i + aps_per_task] for i in range(0, len(aps), aps_per_task)]
     if scheduler or workers > 0:
-        chunks = [aps[i: i + aps_per_task] for i in range(0, len(aps), aps_per_task)]
         parts = map_tasks(ap_task, [dict(base, aps=c) for c in chunks], scheduler=scheduler,
                           workers=workers)
-    else:
-        parts = [ap_task(dict(base, aps=aps))]
-    vis = [v for p in parts for v in p[0]]
-    times = [t for p in parts for t in p[1]]
-    if len(vis) < 4:
-        raise RecordingError(f"{r1.meta_path}: {len(vis)} accumulation periods of {n} samples "
-                             "overlap in both stations; accepted: at least 4")
-    V = np.array(vis)
-    times = np.array(times)
+    else:  # the same chunks, the set-up shared
+        parts = [ap_task(dict(base, aps=c, setup=su)) for c in chunks]
+    V = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, n), complex)
+    times = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
+    if V.shape[0] < 4:
+        raise RecordingError(f"{r1.meta_path}: {V.shape[0]} accumulation periods of {S} x {n} "
+                             "samples overlap in both stations; accepted: at least 4")
     n_ap = V.shape[0]
-    dt_ap = n / fs
-    # coarse delay and rate together (DiFX-style fringe search): lag spectrum over frequency,
-    # rate spectrum over APs; sum_k V e^{+2 pi j f tau} peaks at tau = -tau_r, and the FFT
-    # over APs of V_a ~ e^{+2 pi j nu t_a} peaks at +nu
-    m = 1 << int(math.ceil(math.log2(4 * n_ap)))
-    grid = np.abs(sfft.fft(sfft.ifft(V, axis=1), n=m, axis=0))
+    dt_ap = S * n / fs
+    # coarse delay and rate together (DiFX-style fringe search): lag spectrum over frequency
+    # (V averaged over g adjacent bins: at most 256 points), rate spectrum over APs,
+    # zero-padded 2x (the rate found is within 1/(4 T) of the peak: inside the capture range
+    # of the line fit through the AP phases); sum_k V e^{+2 pi j f tau} peaks at
+    # tau = -tau_r, and the FFT over APs of V_a ~ e^{+2 pi j nu t_a} peaks at +nu
+    g = max(1, n // 256)
+    Vc = V[:, 0::g].copy()
+    for i in range(1, g):
+        Vc += V[:, i::g]
+    m = 1 << int(math.ceil(math.log2(2 * n_ap)))  # rate grid 2x oversampled
+    grid = np.abs(sfft.fft(sfft.ifft(Vc, axis=1), n=m, axis=0))
     ir, _ = np.unravel_index(int(np.argmax(grid)), grid.shape)
     nu0 = float(sfft.fftfreq(m, dt_ap)[ir])
     tc = times.mean()
-    Vr = V * np.exp(-2j * np.pi * nu0 * (times - tc))[:, None]  # rate stopped
-    tau_r = _lag_peak(Vr.mean(axis=0), fs)
+
+    def stopped(nu):  # rate stopping, per AP, and the rate-stopped mean spectrum
+        w = np.exp(-2j * np.pi * nu * (times - tc))
+        return w, (w @ V) / n_ap
+
+    # the fine rate from a line through the AP phases (coarse rate stopped, coarse delay
+    # removed), then the delay on the spectrum stopped at the fine rate
+    w, Vm = stopped(nu0)
+    ap_ph = np.unwrap(np.angle((V @ np.exp(-2j * np.pi * freqs * _lag_peak(Vm, fs))) * w))
+    rate = nu0 + float(np.polyfit(times - tc, ap_ph, 1)[0] / (2 * np.pi))
+    w, Vm = stopped(rate)
+    tau_r = _lag_peak(Vm, fs)
     # formal sigma from the scatter of the same estimate over G groups of APs
     groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
-    taus = np.array([_lag_peak(Vr[g].mean(axis=0), fs) for g in groups])
+    W = np.zeros((n_ap, len(groups)), dtype=complex)
+    for j, grp in enumerate(groups):
+        W[grp, j] = w[grp] / grp.size
+    Vg = W.T @ V
+    taus = np.array([_lag_peak(Vg[j], fs) for j in range(len(groups))])
     sigma = float(np.std(taus, ddof=1) / math.sqrt(len(groups)))
-    var = Vr.var(axis=0) / n_ap
-    Vm = Vr.mean(axis=0)
-    # fine rate from the AP phases after the delay correction
-    ap_ph = np.unwrap(np.angle((Vr * np.exp(-2j * np.pi * freqs * tau_r)).sum(axis=1)))
-    rate = nu0 + float(np.polyfit(times - tc, ap_ph, 1)[0] / (2 * np.pi))
+    power = np.zeros(n)
+    _power(V, power)
+    var = (power / n_ap - np.abs(Vm) ** 2) / n_ap  # per bin, of the mean over APs
     centre = int(np.argmin(np.abs(times - times.mean())))
     t1 = float(times[centre])
     t2 = float(gm.t2_of(t1))
     snr = float(np.abs(Vm).sum() / math.sqrt(var.sum())) if var.sum() > 0 else math.inf
     return FxResult(tone=names[k], freq_hz=rs.freqs_hz[k], delay_s=t1 - t2 - tau_r,
                     sigma_s=sigma, apriori_delay_s=t1 - t2, residual_delay_s=float(tau_r),
-                    residual_rate_hz=rate, t1_s=t1, n_ap=n_ap, ap_s=n / fs, fft_len=n,
+                    residual_rate_hz=rate, t1_s=t1, n_ap=n_ap, ap_s=S * n / fs, fft_len=n,
+                    segments_per_ap=S,
                     freqs_hz=sfft.fftshift(freqs), ap_t1_s=times,
                     visibilities=sfft.fftshift(V, axes=1), snr=snr)

@@ -83,15 +83,42 @@ class TonePhase:
         return self.n_samples / self.span_samples if self.span_samples else 1.0
 
 
+def _segment_arrays(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    seg = np.array(rec.segments(), dtype=np.int64).reshape(-1, 3)
+    return seg[:, 0], seg[:, 1], seg[:, 2]
+
+
+def global_at(rec: Recording, idx) -> np.ndarray:
+    """Global (payload stream) indices of the file samples ``idx``: the capture's
+    ``core:global_index`` plus the offset in the capture (outside every capture: ``idx``)."""
+    idx = np.asarray(idx, dtype=np.int64)
+    s0, g0, cnt = _segment_arrays(rec)
+    k = np.searchsorted(s0, idx, side="right") - 1
+    kc = np.clip(k, 0, max(s0.size - 1, 0))
+    if s0.size == 0:
+        return idx.copy()
+    inside = (k >= 0) & (idx < s0[kc] + cnt[kc])
+    return np.where(inside, idx - s0[kc] + g0[kc], idx)
+
+
+def file_at(rec: Recording, g) -> np.ndarray:
+    """File sample indices holding the global indices ``g``; -1 where the payload's sample
+    was lost (no capture holds it)."""
+    g = np.asarray(g, dtype=np.int64)
+    s0, g0, cnt = _segment_arrays(rec)
+    if s0.size == 0:
+        return np.full(g.shape, -1, dtype=np.int64)
+    order = np.argsort(g0, kind="stable")
+    s0, g0, cnt = s0[order], g0[order], cnt[order]
+    k = np.searchsorted(g0, g, side="right") - 1
+    kc = np.clip(k, 0, s0.size - 1)
+    inside = (k >= 0) & (g < g0[kc] + cnt[kc])
+    return np.where(inside, g - g0[kc] + s0[kc], -1)
+
+
 def global_index(rec: Recording, start: int, count: int) -> np.ndarray:
-    """Global (payload stream) indices of file samples ``start .. start+count-1``: the
-    capture's ``core:global_index`` plus the offset in the capture."""
-    idx = np.arange(start, start + count, dtype=np.int64)
-    g = idx.copy()
-    for s0, g0, cnt in rec.segments():
-        sel = (idx >= s0) & (idx < s0 + cnt)
-        g[sel] = idx[sel] - s0 + g0
-    return g
+    """Global indices of file samples ``start .. start+count-1`` (:func:`global_at`)."""
+    return global_at(rec, np.arange(start, start + count, dtype=np.int64))
 
 
 def sample_times(rec: Recording, start: int, count: int) -> np.ndarray:

@@ -157,9 +157,13 @@ class Recording:
         return os.path.getsize(self.data_path) // (dt.itemsize * nc)
 
     def raw(self) -> np.ndarray:
-        """Memory map of the interleaved components (no scaling)."""
-        dt, _ = DATATYPES[self.datatype]
-        return np.memmap(self.data_path, dtype=dt, mode="r")
+        """Memory map of the interleaved components (no scaling), made once per
+        recording (read-only; the operating system pages it in and out)."""
+        m = self.__dict__.get("_raw")
+        if m is None:
+            dt, _ = DATATYPES[self.datatype]
+            m = self.__dict__["_raw"] = np.memmap(self.data_path, dtype=dt, mode="r")
+        return m
 
     def segments(self) -> list[tuple[int, int, int]]:
         """Contiguous runs of the recording as ``(sample_start, global_index, count)``.
@@ -249,14 +253,29 @@ def open_recording(meta_path: str | Path, verify_hash: bool = True) -> Recording
         raise RecordingError(f"{data_path}: size {size} B is not a whole number of "
                              f"{glob['core:datatype']} samples ({dt.itemsize * nc} B each)")
     if verify_hash and "core:sha512" in glob:
-        h = hashlib.sha512()
-        with open(data_path, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 22), b""):
-                h.update(chunk)
-        if h.hexdigest() != glob["core:sha512"]:
-            raise RecordingError(f"{data_path}: SHA-512 does not match core:sha512 in "
-                                 f"{meta_path.name}; the data file is corrupt or was replaced")
+        verify_sha512(data_path, glob["core:sha512"], meta_path)
     return Recording(meta_path, data_path, meta, start)
+
+
+_VERIFIED: set[tuple] = set()  # (path, size, mtime_ns, sha512) this process has checked
+
+
+def verify_sha512(data_path: Path, expected: str, meta_path: Path, cache: bool = True) -> None:
+    """Check a data file against its ``core:sha512``.  A file this process has already
+    verified and that is unchanged since (same size and modification time) is not read
+    again (``cache=False`` reads it anyway)."""
+    st = os.stat(data_path)
+    key = (str(Path(data_path).resolve()), st.st_size, st.st_mtime_ns, expected)
+    if cache and key in _VERIFIED:
+        return
+    h = hashlib.sha512()
+    with open(data_path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 22), b""):
+            h.update(chunk)
+    if h.hexdigest() != expected:
+        raise RecordingError(f"{data_path}: SHA-512 does not match core:sha512 in "
+                             f"{Path(meta_path).name}; the data file is corrupt or was replaced")
+    _VERIFIED.add(key)
 
 
 ARCHIVE_MEMBER_SUFFIXES = (".sigmf-meta", ".sigmf-data", ".sigmf-collection")

@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit, uint64
 
 from ..geometry.delaypoly import DelayPolynomial, series_at
+from ..phasor import OFFSETS, anchor_offsets, chains_add, fit_block
 from ..splitphase import frac_product
 
 
@@ -106,138 +107,72 @@ def _sky_multi(t, x_lo, f, y, phi_cycles, amp, t_lo, h, tau0, coef, if_c0, if_st
         out[n] += acc
 
 
-# Anchored synthesis (the production path): per block of ANCHOR_SAMPLES samples the exact
-# phase of each tone is evaluated at offsets 0, 1, L/4, L/2, 3L/4 and L; a quadratic in the
-# sample index through 0, L/2 and L is then run as a phasor recursion (two complex products
-# per sample and tone), after checking it against the exact phase at L/4 and 3L/4.
-ANCHOR_SAMPLES = 512
-# Largest difference between the quadratic and the exact phase, in cycles, for a block to be
-# synthesised by recursion; blocks beyond it (a clock time or frequency jump inside them) are
-# evaluated sample by sample with _sky_multi.  For smooth delays the difference is ~1e-12
-# cycles (the cubic term of a GEO light time over 4 ms at 32 GHz, and float64 rounding).
+ANCHOR_SAMPLES = 512  # block of the anchored synthesis (rings_payload.phasor)
+# Largest difference between the quadratic and the exact phase at the check anchors, in
+# cycles, for a block to be synthesised by recursion; blocks beyond it (a clock time or
+# frequency jump inside them) are evaluated sample by sample with _sky_multi.  Smooth
+# delays and clocks stay ~1e-9 cycles off (the float64 limit of f * dtau, see
+# geometry.delaypoly), far below a tone's thermal phase noise.
 PHASE_TOL_CYCLES = 1e-8
-_OFFS = (0.0, 1.0, 0.25, 0.5, 0.75, 1.0)  # 1.0 at index 1 is one sample, the rest are x L
-
-
-@njit(cache=True, inline="always")
-def _wrap(c):
-    return c - math.floor(c + 0.5)
 
 
 @njit(cache=True)
 def _sky_anchored(count, T0, rate, n0, x_anch, f, y, phi_cycles, amp, t_lo, h, tau0, coef,
                   if_c0, if_step, mod_cycles, sym_rate, sym_seed, L, tol, out, bad):
+    """The tones of :func:`_sky_multi` over ``count`` samples at station times
+    ``T0 + (n0 + n) / rate``, exact at the anchors (clock errors ``x_anch`` there, 6 per
+    block), by :mod:`rings_payload.phasor` recursion between; the symbol position (emission
+    time times symbol rate) linear per block.  Blocks that fail the check are flagged in
+    ``bad`` and left untouched."""
     nt = f.size
-    nb = bad.size
-    c = np.empty((6, nt))
-    u = np.empty((6, nt))
-    p = np.empty(nt, dtype=np.complex128)
-    r = np.empty(nt, dtype=np.complex128)
-    rr = np.empty(nt, dtype=np.complex128)
-    mu = np.empty(nt)
-    mc = np.empty(nt, dtype=np.complex128)
-    d = np.empty(4)
-    qa = np.empty(4, dtype=np.complex128)
-    wa = np.empty(4, dtype=np.complex128)
-    alpha_a = np.empty(nt)
-    beta_a = np.empty(nt)
-    for k in range(nt):  # the modulation phasor for d = +1 (d = -1: its conjugate)
-        mc[k] = complex(math.cos(2.0 * math.pi * mod_cycles[k]),
-                        math.sin(2.0 * math.pi * mod_cycles[k]))
+    c = np.empty((nt, 6))
+    u = np.empty((nt, 6))
+    fit = np.empty((nt, 3))
     tp = 2.0 * math.pi
-    for b in range(nb):
+    for b in range(bad.size):
         s = b * L
         lb = min(L, count - s)
         for j in range(6):
-            o = _OFFS[j] if j == 1 else _OFFS[j] * lb
+            o = 1.0 if j == 1 else OFFSETS[j] * lb
             npos = float(n0 + s) + o
             xj = x_anch[6 * b + j]
             t = T0 + npos / rate - xj
             i, q = series_at(t, t_lo, h, tau0, coef)
             dtau = tau0[i] + q
             for k in range(nt):
-                c[j, k] = _tone_cycles(frac_product(f[k], tau0[i]), f[k], q, dtau, t, y,
+                c[k, j] = _tone_cycles(frac_product(f[k], tau0[i]), f[k], q, dtau, t, y,
                                        phi_cycles[k], xj, if_c0[k], if_step[k], npos)
-                u[j, k] = (t - dtau) * sym_rate[k]
+                u[k, j] = (t - dtau) * sym_rate[k]
         ok = True
         for k in range(nt):
-            nu = _wrap(c[1, k] - c[0, k])  # cycles per sample, |nu| < 1/2 inside the band
-            for j in range(4):
-                o = _OFFS[2 + j] * lb
-                d[j] = nu * o + _wrap(c[2 + j, k] - c[0, k] - nu * o)
-            # c(n) = c0 + beta n + alpha n^2 through n = L/2 (d[1]) and n = L (d[3])
-            alpha = 2.0 * (d[3] - 2.0 * d[1]) / (lb * lb)
-            beta = (4.0 * d[1] - d[3]) / lb
-            for j in (0, 2):
-                o = _OFFS[2 + j] * lb
-                if abs(beta * o + alpha * o * o - d[j]) > tol:
-                    ok = False
-            mu[k] = (u[5, k] - u[0, k]) / lb
-            if abs(u[0, k] + mu[k] * 0.5 * lb - u[3, k]) > tol:
-                ok = False
-            alpha_a[k], beta_a[k] = alpha, beta
-            p[k] = complex(math.cos(tp * c[0, k]), math.sin(tp * c[0, k])) * amp[k]
-            g = tp * (beta + alpha)
-            r[k] = complex(math.cos(g), math.sin(g))
-            g = tp * 2.0 * alpha
-            rr[k] = complex(math.cos(g), math.sin(g))
+            good, fit[k, 0], fit[k, 1], fit[k, 2] = fit_block(c[k], lb, tol)
+            ok = ok and good and abs(0.5 * (u[k, 0] + u[k, 5]) - u[k, 3]) <= tol
         if not ok:
             bad[b] = True
             continue
-        for k in range(nt):  # tone by tone: the recursion's state stays in registers
-            pk, rk, rrk = p[k], r[k], rr[k]
-            if sym_rate[k] > 0.0:
-                u0, muk, mck, seed = u[0, k], mu[k], mc[k], sym_seed[k]
-                for n in range(lb):
-                    dl = data_level(u0 + muk * n, seed)
-                    if dl == 1.0:
-                        v = pk * mck
-                    elif dl == -1.0:
-                        v = pk * mck.conjugate()
-                    else:
-                        g = tp * mod_cycles[k] * dl
-                        v = pk * complex(math.cos(g), math.sin(g))
-                    out[s + n] += v
-                    pk *= rk
-                    rk *= rrk
-            else:  # four interleaved chains (n = q m + j): four times the parallelism
-                m = lb // 4
-                c0, be, al = c[0, k], beta_a[k], alpha_a[k]
-                for ch in range(4):
-                    n_c = ch * m
-                    g = tp * (c0 + (be + al * n_c) * n_c)
-                    qa[ch] = complex(math.cos(g), math.sin(g)) * amp[k]
-                    g = tp * (be + al * (2 * n_c + 1))
-                    wa[ch] = complex(math.cos(g), math.sin(g))
-                _chains4(out, s, lb, qa, wa, rrk)
-
-
-@njit(cache=True)
-def _chains4(out, s, lb, qa, wa, rr):
-    """``out[s + n] += q_n`` for ``n < lb``, ``q_{n+1} = q_n w_n``, ``w_{n+1} = w_n rr``, run
-    as four independent chains starting at ``n = c m`` (``m = lb // 4``; chain ``c``'s
-    ``q, w`` there in ``qa[c], wa[c]``): a single chain waits on its own product every
-    sample, four keep the multipliers busy (2.5x)."""
-    m = lb // 4
-    q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
-    w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
-    for j in range(m):
-        out[s + j] += q0
-        out[s + m + j] += q1
-        out[s + 2 * m + j] += q2
-        out[s + 3 * m + j] += q3
-        q0 *= w0
-        q1 *= w1
-        q2 *= w2
-        q3 *= w3
-        w0 *= rr
-        w1 *= rr
-        w2 *= rr
-        w3 *= rr
-    for n in range(4 * m, lb):  # chain 3 goes on past its quarter
-        out[s + n] += q3
-        q3 *= w3
-        w3 *= rr
+        for k in range(nt):
+            c0, beta, alpha = fit[k, 0], fit[k, 1], fit[k, 2]
+            if sym_rate[k] == 0.0:
+                chains_add(out, s, lb, c0, beta, alpha, amp[k])
+                continue
+            # telemetry: the carrier phasor times exp(2 pi j m d), d = data_level, one chain
+            pk = amp[k] * complex(math.cos(tp * c0), math.sin(tp * c0))
+            rk = complex(math.cos(tp * (beta + alpha)), math.sin(tp * (beta + alpha)))
+            rrk = complex(math.cos(tp * 2.0 * alpha), math.sin(tp * 2.0 * alpha))
+            mck = complex(math.cos(tp * mod_cycles[k]), math.sin(tp * mod_cycles[k]))
+            mu = (u[k, 5] - u[k, 0]) / lb
+            for n in range(lb):
+                dl = data_level(u[k, 0] + mu * n, sym_seed[k])
+                if dl == 1.0:
+                    v = pk * mck
+                elif dl == -1.0:
+                    v = pk * mck.conjugate()
+                else:
+                    g = tp * mod_cycles[k] * dl
+                    v = pk * complex(math.cos(g), math.sin(g))
+                out[s + n] += v
+                pk *= rk
+                rk *= rrk
 
 
 def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: float, n0: int,
@@ -277,10 +212,8 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
         reference(0, count)
         return
     L = ANCHOR_SAMPLES
-    nb = -(-count // L)
-    lb = np.minimum(L, count - L * np.arange(nb)).astype(float)
-    offs = L * np.arange(nb)[:, None] + np.array(_OFFS)[None, :] * lb[:, None]
-    offs[:, 1] = L * np.arange(nb) + 1.0
+    offs = anchor_offsets(count, L)
+    nb = offs.shape[0]
     if clock is None:
         x = np.zeros(offs.size)
     else:

@@ -1,0 +1,140 @@
+"""Phasors ``exp(2 pi j c(n))`` of a phase that is smooth in the sample index, by recursion
+between exact anchors: what the sky synthesis (:mod:`rings_payload.signal.sky`) and the FX
+fringe rotation (:mod:`rings_payload.correlator.fx`) need at every sample.
+
+Per block of ``L`` samples, the exact phase (cycles, any whole-cycle offset) is evaluated at
+the offsets :data:`OFFSETS` ``= (0, 1, L/4, L/2, 3L/4, L)``.  The one-sample difference gives
+the phase step ``nu`` (``|nu| < 1/2`` cycle for a signal inside the band), which unwraps the
+others; the quadratic ``c(n) = c0 + beta n + alpha n^2`` through ``n = 0, L/2, L`` is then
+checked against ``L/4`` and ``3L/4`` (:func:`fit_block`).  For a phase with a smooth third
+derivative the check bounds the quadratic's error everywhere in the block: the cubic
+residual ``k u (u - 1/2)(u - 1)`` peaks at ``k / (12 sqrt 3) = 0.048 k``, and is
+``3 k / 64 = 0.047 k`` at ``u = 1/4``.  A block that fails (a clock jump, a kink of the NCO
+schedule) is left to the caller's per-sample evaluation.
+
+Between anchors the phasor runs as ``q <- q w``, ``w <- w rr``, in four independent chains
+over the samples ``n = 4 j + c`` (``w = exp(2 pi j (4 beta + alpha (8 n + 16)))``, ``rr =
+exp(64 pi j alpha)``): a single chain waits on its own product every sample, four
+interleaved ones keep the multiplier busy and the memory access contiguous (3x).  The
+rounding of ``L`` products is ~``L * 1e-16`` rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+OFFSETS = np.array([0.0, 1.0, 0.25, 0.5, 0.75, 1.0])  # index 1: one sample; others: x L
+
+
+def anchor_offsets(count: int, block: int) -> np.ndarray:
+    """Sample offsets ``(n_blocks, 6)`` of the anchors of ``count`` samples cut in blocks of
+    ``block`` (the last one shorter)."""
+    nb = -(-count // block)
+    start = block * np.arange(nb, dtype=float)
+    lb = np.minimum(block, count - start)
+    offs = start[:, None] + OFFSETS[None, :] * lb[:, None]
+    offs[:, 1] = start + 1.0
+    return offs
+
+
+@njit(cache=True, inline="always")
+def _wrap(c):
+    return c - math.floor(c + 0.5)
+
+
+@njit(cache=True)
+def fit_block(c, lb, tol):
+    """``(ok, c0, beta, alpha)`` of the quadratic through the anchors ``c[0..5]`` (cycles)
+    of a block of ``lb`` samples; ``ok`` if it meets the check anchors within ``tol``."""
+    nu = _wrap(c[1] - c[0])
+    d1 = nu * (0.5 * lb) + _wrap(c[3] - c[0] - nu * (0.5 * lb))
+    d3 = nu * lb + _wrap(c[5] - c[0] - nu * lb)
+    alpha = 2.0 * (d3 - 2.0 * d1) / (lb * lb)
+    beta = (4.0 * d1 - d3) / lb
+    ok = True
+    for j in (2, 4):
+        o = OFFSETS[j] * lb
+        d = nu * o + _wrap(c[j] - c[0] - nu * o)
+        if abs(beta * o + alpha * o * o - d) > tol:
+            ok = False
+    return ok, c[0], beta, alpha
+
+
+@njit(cache=True, inline="always")
+def _cis(c):
+    g = 2.0 * math.pi * c
+    return complex(math.cos(g), math.sin(g))
+
+
+@njit(cache=True, inline="always")
+def _starts(c0, beta, alpha, amp, qa, wa):
+    """Chain ``c`` (``c = 0..3``) holds samples ``n = 4 j + c``: its phasor at ``n = c`` and
+    its first step ``exp(2 pi j (c(n + 4) - c(n)))``, ``c(n + 4) - c(n) = 4 beta + alpha
+    (8 n + 16)``; every step multiplies by ``exp(2 pi j 32 alpha)``."""
+    for ch in range(4):
+        qa[ch] = _cis(c0 + (beta + alpha * ch) * ch) * amp
+        wa[ch] = _cis(4.0 * beta + alpha * (8 * ch + 16))
+
+
+@njit(cache=True)
+def chains_add(out, s, lb, c0, beta, alpha, amp):
+    """``out[s + n] += amp exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``."""
+    qa = np.empty(4, dtype=np.complex128)
+    wa = np.empty(4, dtype=np.complex128)
+    _starts(c0, beta, alpha, amp, qa, wa)
+    rr = _cis(32.0 * alpha)
+    q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
+    w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
+    m = lb // 4
+    for j in range(m):
+        o = s + 4 * j
+        out[o] += q0
+        out[o + 1] += q1
+        out[o + 2] += q2
+        out[o + 3] += q3
+        q0 *= w0
+        q1 *= w1
+        q2 *= w2
+        q3 *= w3
+        w0 *= rr
+        w1 *= rr
+        w2 *= rr
+        w3 *= rr
+    qa[0], qa[1], qa[2], qa[3] = q0, q1, q2, q3
+    for ch in range(lb - 4 * m):  # the tail: each chain is at n = 4 m + ch
+        out[s + 4 * m + ch] += qa[ch]
+
+
+@njit(cache=True)
+def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
+    """``out[s + n] = x[xs + n] exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``, the
+    complex samples ``x`` read from the interleaved components ``raw`` (any dtype)."""
+    qa = np.empty(4, dtype=np.complex128)
+    wa = np.empty(4, dtype=np.complex128)
+    _starts(c0, beta, alpha, 1.0, qa, wa)
+    rr = _cis(32.0 * alpha)
+    q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
+    w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
+    m = lb // 4
+    for j in range(m):
+        i = 2 * (xs + 4 * j)
+        o = s + 4 * j
+        out[o] = complex(raw[i], raw[i + 1]) * q0
+        out[o + 1] = complex(raw[i + 2], raw[i + 3]) * q1
+        out[o + 2] = complex(raw[i + 4], raw[i + 5]) * q2
+        out[o + 3] = complex(raw[i + 6], raw[i + 7]) * q3
+        q0 *= w0
+        q1 *= w1
+        q2 *= w2
+        q3 *= w3
+        w0 *= rr
+        w1 *= rr
+        w2 *= rr
+        w3 *= rr
+    qa[0], qa[1], qa[2], qa[3] = q0, q1, q2, q3
+    for ch in range(lb - 4 * m):
+        i = 2 * (xs + 4 * m + ch)
+        out[s + 4 * m + ch] = complex(raw[i], raw[i + 1]) * qa[ch]
