@@ -27,6 +27,16 @@ def _best(fn, repeat: int) -> float:
     return best
 
 
+def _best_pair(fn, bound, repeat: int) -> tuple[float, float]:
+    """Best times of ``fn`` and ``bound``, run alternately (a machine that slows down for a
+    while slows both)."""
+    a = b = float("inf")
+    for _ in range(repeat):
+        a = min(a, _best(fn, 1))
+        b = min(b, _best(bound, 1))
+    return a, b
+
+
 def firmware_bench(n: int = 1 << 22, repeat: int = 3) -> dict:
     from firmware_model.nco import NcoSchedule
     from firmware_model.receiver import StationReceiver
@@ -52,63 +62,70 @@ def firmware_bench(n: int = 1 << 22, repeat: int = 3) -> dict:
         np.random.default_rng(1).standard_normal(2 * n, dtype=np.float32).view(np.complex64)
 
     StationReceiver(cfg, 1.0, scheds, [1 << 16] * len(scheds)).process(x[:block])  # compile
-    t_fw, t_rng = _best(run_fw, repeat), _best(run_rng, repeat)
+    t_fw, t_rng = _best_pair(run_fw, run_rng, repeat)
     return {"samples": n, "channels": len(scheds), "adc_rate_hz": fs,
             "firmware_msps": n / t_fw / 1e6, "rng_msps": n / t_rng / 1e6,
             "firmware_ratio_to_rng": t_rng / t_fw,
             "bound": "numpy Generator.standard_normal complex64, same sample count, same run"}
 
 
-def emulator_bench(duration_s: float = 10.0, repeat: int = 2) -> dict:
-    """End-to-end generation of the default scenario for ``duration_s`` (firmware path,
-    ``ci16_le`` written to disk: sky, ADC, chains, frames, buffer, SigMF) in ADC samples
-    per second over both stations, against numpy's complex64 Gaussian generation of the
-    same count; then the correlator's tone-phase extraction over the recordings
-    (``tone_msps``, recorded samples per second, both passes included)."""
+def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
+    """End-to-end generation of the default scenario (its own session length unless
+    ``duration_s``; firmware path, ``ci16_le`` written to disk: sky, ADC, chains, frames,
+    buffer, SigMF) in ADC samples per second over both stations, against numpy's complex64
+    Gaussian generation of the same count; then the correlator's tone-phase extraction over
+    the recordings (``tone_msps``, recorded samples per second, both passes included).  A
+    session also has a fixed cost (orbits, delay models, AGC settling, metadata: ~50 ms),
+    which weighs on short sessions."""
     import tempfile
 
     from .correlator.pipeline import correlate
     from .session import generate
 
-    sc = scenario_mod.default().replace(session={"duration_s": duration_s})
+    sc = scenario_mod.default()
+    if duration_s is not None:
+        sc = sc.replace(session={"duration_s": duration_s})
+    duration_s = sc.duration_s
     cfg = firmware_config(sc.receiver)
     n_adc = int(round(duration_s * sc.receiver["channel_rate_hz"])) * cfg.decimation
     n_total = n_adc * len(sc.stations)
-    with tempfile.TemporaryDirectory() as d:
-        generate(sc, f"{d}/warm")  # compile and warm the caches
-        t_gen = float("inf")
-        for i in range(repeat):
-            t0 = time.perf_counter()
-            run = generate(sc, f"{d}/r{i}")
-            t_gen = min(t_gen, time.perf_counter() - t0)
-        t_cor = float("inf")
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            correlate([run["collection"]])
-            t_cor = min(t_cor, time.perf_counter() - t0)
-        n_rec = run["samples_per_recording"] * len(run["recordings"])
 
     def run_rng():
         np.random.default_rng(1).standard_normal(2 * n_total, dtype=np.float32).view(
             np.complex64)
 
-    t_rng = _best(run_rng, repeat)
-    return {"emulator_adc_samples": n_total, "emulator_msps": n_total / t_gen / 1e6,
+    with tempfile.TemporaryDirectory() as d:
+        generate(sc, f"{d}/warm")  # compile and warm the caches
+        runs = []
+
+        def gen():
+            runs.append(generate(sc, f"{d}/r{len(runs)}"))
+
+        t_gen, t_rng = _best_pair(gen, run_rng, repeat)
+        run = runs[-1]
+        t_cor = _best(lambda: correlate([run["collection"]]), 2)
+        n_rec = run["samples_per_recording"] * len(run["recordings"])
+    return {"emulator_duration_s": duration_s, "emulator_adc_samples": n_total,
+            "emulator_msps": n_total / t_gen / 1e6,
             "rng_msps_same_count": n_total / t_rng / 1e6, "emulator_ratio_to_rng": t_rng / t_gen,
             "tone_samples": n_rec, "tone_msps": n_rec / t_cor / 1e6,
             "bound": "numpy Generator.standard_normal complex64 of the emulator's ADC sample "
                      "count, same run"}
 
 
-def fx_bench(duration_s: float = 4.0, repeat: int = 2) -> dict:
-    """FX correlation (:func:`rings_payload.correlator.fx.fx_correlate`) of the two stations'
-    telemetry channel (100 kHz, fast receiver), in samples per second per stream, against
-    scipy.fft of the same samples alone (the F of the FX, nothing else) in the same run."""
+def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
+    """FX correlation (:func:`rings_payload.correlator.fx.fx_correlate`, default FFT length
+    and AP) of the two stations' telemetry channel (100 kHz, fast receiver), in samples per
+    second per stream, against scipy.fft of the same samples alone (the F of the FX) in the
+    same run, done the fastest way: the same FFT length, in the FX's own cache-sized batches.
+    The recordings' SHA-512 check (a separate pass over the files, ~0.7 GB/s) is made once,
+    before the timing, and reported on its own (``sha512_s``)."""
     import tempfile
 
     from scipy import fft as sfft
 
-    from .correlator.fx import fx_correlate
+    from .correlator.fx import BATCH_SAMPLES, fx_correlate
+    from .recording.sigmf_io import open_recording, verify_sha512
     from .session import generate
 
     tones = [{"name": "tlm", "freq_hz": 32e9, "modulation": "pm-bpsk", "mod_index_rad": 1.2,
@@ -119,13 +136,26 @@ def fx_bench(duration_s: float = 4.0, repeat: int = 2) -> dict:
                   "frame_samples": 1000})
     with tempfile.TemporaryDirectory() as d:
         run = generate(sc, d)
-        res = fx_correlate([run["collection"]])  # warm
-        t_fx = _best(lambda: fx_correlate([run["collection"]]), repeat)
-    rows = res.n_ap * res.segments_per_ap  # FFT segments per stream that entered the FX
-    n = rows * res.fft_len
-    x = (np.random.default_rng(0).standard_normal(2 * n)).view(np.complex128).reshape(
-        rows, res.fft_len)
-    t_fft = _best(lambda: (sfft.fft(x, axis=1), sfft.fft(x, axis=1)), repeat)
-    return {"fx_samples_per_stream": n, "fx_msps_per_stream": n / t_fx / 1e6,
+        res = fx_correlate([run["collection"]])  # warm; verifies the files once
+        recs = [open_recording(m, verify_hash=False) for m in run["recordings"]
+                if m.name.endswith("_tlm.sigmf-meta")]
+        t_sha = _best(lambda: [verify_sha512(r.data_path, r.glob["core:sha512"], r.meta_path,
+                                             cache=False) for r in recs], 1)
+        rows = res.n_ap * res.segments_per_ap  # FFT segments per stream that entered the FX
+        n = rows * res.fft_len
+        x = (np.random.default_rng(0).standard_normal(2 * n)).view(np.complex128).reshape(
+            rows, res.fft_len)
+        B = max(1, BATCH_SAMPLES // res.fft_len)
+
+        def bound():
+            for _ in range(2):  # two streams
+                for b in range(0, rows, B):
+                    sfft.fft(x[b: b + B], axis=1)
+
+        t_fx, t_fft = _best_pair(lambda: fx_correlate([run["collection"]]), bound, repeat)
+    return {"fx_duration_s": duration_s, "fx_fft_len": res.fft_len,
+            "fx_samples_per_stream": n, "fx_msps_per_stream": n / t_fx / 1e6,
             "fft_msps_per_stream": n / t_fft / 1e6, "fx_ratio_to_fft": t_fft / t_fx,
-            "fx_bound": "scipy.fft of the same two streams' samples, same run"}
+            "sha512_s": t_sha, "fx_ratio_to_fft_with_sha512": t_fft / (t_fx + t_sha),
+            "fx_bound": "scipy.fft of the same two streams' samples (same FFT length, in the "
+                        "FX's batches), same run"}

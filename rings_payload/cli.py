@@ -590,17 +590,20 @@ def vectors_verify(vec_dir):
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object")
 @click.option("--samples", type=click.IntRange(1024, 1 << 30), default=1 << 22,
               show_default=True, help="ADC samples per firmware timing")
-@click.option("--duration", "duration_s", type=click.FloatRange(1.0, 3600.0), default=10.0,
-              show_default=True, help="session length of the end-to-end emulator timing")
+@click.option("--duration", "duration_s", type=click.FloatRange(1.0, 3600.0), default=None,
+              help="session length of the end-to-end emulator timing [default: the default "
+                   "scenario's, 120 s]")
+@click.option("--fx-duration", "fx_duration_s", type=click.FloatRange(1.0, 3600.0),
+              default=120.0, show_default=True, help="recording length of the FX timing")
 @click.option("--firmware-only", is_flag=True, help="time the bit-exact chain alone")
-def bench_cmd(as_json, samples, duration_s, firmware_only):
+def bench_cmd(as_json, samples, duration_s, fx_duration_s, firmware_only):
     """Throughput of the bit-exact path against numpy's Gaussian generator (same run)."""
     from .bench import emulator_bench, firmware_bench, fx_bench
 
     r = firmware_bench(samples)
     if not firmware_only:
         r.update(emulator_bench(duration_s))
-        r.update(fx_bench())
+        r.update(fx_bench(fx_duration_s))
     if as_json:
         click.echo(json.dumps(r, indent=1))
         return
@@ -612,7 +615,9 @@ def bench_cmd(as_json, samples, duration_s, firmware_only):
                    f"samples; ratio to numpy's generator {r['emulator_ratio_to_rng']:.3f}; "
                    f"correlator tone extraction {r['tone_msps']:.3f} Msps")
         click.echo(f"FX correlation: {r['fx_msps_per_stream']:.3f} Msps per stream; ratio to "
-                   f"scipy.fft of the same samples {r['fx_ratio_to_fft']:.3f}")
+                   f"scipy.fft of the same samples {r['fx_ratio_to_fft']:.3f} "
+                   f"({r['fx_ratio_to_fft_with_sha512']:.3f} counting the SHA-512 check of "
+                   f"the two files, {r['sha512_s']:.2f} s)")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -111,14 +111,32 @@ def chains_add(out, s, lb, c0, beta, alpha, amp):
 @njit(cache=True)
 def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
     """``out[s + n] = x[xs + n] exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``, the
-    complex samples ``x`` read from the interleaved components ``raw`` (any dtype)."""
+    complex samples ``x`` read from the interleaved components ``raw`` (any dtype);
+    ``alpha = 0`` runs the cheaper linear recursion."""
     qa = np.empty(4, dtype=np.complex128)
     wa = np.empty(4, dtype=np.complex128)
     _starts(c0, beta, alpha, 1.0, qa, wa)
-    rr = _cis(32.0 * alpha)
     q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
     w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
     m = lb // 4
+    if alpha == 0.0:  # a linear phase: one step for all chains, one product fewer
+        for j in range(m):
+            i = 2 * (xs + 4 * j)
+            o = s + 4 * j
+            out[o] = complex(raw[i], raw[i + 1]) * q0
+            out[o + 1] = complex(raw[i + 2], raw[i + 3]) * q1
+            out[o + 2] = complex(raw[i + 4], raw[i + 5]) * q2
+            out[o + 3] = complex(raw[i + 6], raw[i + 7]) * q3
+            q0 *= w0
+            q1 *= w0
+            q2 *= w0
+            q3 *= w0
+        qa[0], qa[1], qa[2], qa[3] = q0, q1, q2, q3
+        for ch in range(lb - 4 * m):
+            i = 2 * (xs + 4 * m + ch)
+            out[s + 4 * m + ch] = complex(raw[i], raw[i + 1]) * qa[ch]
+        return
+    rr = _cis(32.0 * alpha)
     for j in range(m):
         i = 2 * (xs + 4 * j)
         o = s + 4 * j

@@ -10,6 +10,13 @@ Two receivers produce recordings of the same form:
   the firmware's statistics: the ADC's quantisation loss (the correlation efficiency
   ``eta`` of its quantiser, :func:`firmware_model.adc.efficiency`) as extra white noise, the
   same output AGC level and requantiser.  Its NCO is a float quadratic (:class:`NcoModel`).
+  The emulator (:func:`rings_payload.session._fast_channel`) synthesises the tone at the
+  input rate already mixed with the NCO (one anchored recursion,
+  :func:`rings_payload.signal.sky.add_tones` with ``lo``), integrates and dumps it, and draws
+  the thermal noise at the output rate with the variance the dump leaves: circular white
+  noise turned by a known phase and summed over ``D`` samples is circular white noise of
+  ``D`` times the variance, so the statistics are those of mixing and dumping the noise
+  (the path :meth:`FastReceiver.process` still takes for an RFI carrier).
 
 :func:`nco_from_meta` gives the ground either model from ``rings:nco``; both offer
 ``cycles(T)``, the phase the receiver removed at station times ``T``.
@@ -199,10 +206,15 @@ class FastReceiver:
         return self.t0_s + np.arange(m0, m0 + count, dtype=float) / self.channel_rate_hz
 
     def process(self, sky: np.ndarray, t_in: np.ndarray) -> np.ndarray:
-        """Mix, decimate and requantise one block; returns what the recording stores."""
+        """Mix, decimate and requantise one block of input samples (at station times
+        ``t_in``); returns what the recording stores."""
         out = np.empty(sky.size // self.decimation, dtype=np.complex128)
         _mix_dump(np.ascontiguousarray(sky, dtype=np.complex128), self.nco.cycles(t_in),
                   self.decimation, out)
+        return self.record(out)
+
+    def record(self, out: np.ndarray) -> np.ndarray:
+        """Requantise channel-rate samples (already mixed and decimated)."""
         self.counters["samples"] += out.size
         bits = DATATYPE_BITS[self.datatype]
         if bits is None:

@@ -318,14 +318,21 @@ def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progr
                float(rng_rfi.uniform(0.0, 1.0)))
     for m0 in range(0, n_out, block):
         cnt = min(block, n_out - m0)
-        t_in = rx.input_times(m0, cnt)  # station time
-        sky_in = np.zeros(t_in.size, dtype=np.complex128)
-        add_tones(sky_in, [sky], t_ref, rx.input_rate_hz, m0 * dec, clock)
-        if noise_var > 0:
-            add_thermal_noise(sky_in, rng, noise_var)
-        if rfi is not None:  # a fixed-frequency carrier near the tone (station frame)
+        if rfi is None:  # the tone mixed and dumped; the noise drawn after the dump
+            x_in = np.zeros(cnt * dec, dtype=np.complex128)
+            add_tones(x_in, [sky], t_ref, rx.input_rate_hz, m0 * dec, clock, lo=nco.cycles)
+            out = x_in.reshape(cnt, dec).mean(axis=1)
+            if noise_var > 0:
+                add_thermal_noise(out, rng, thermal)
+            w.write(rx.record(out))
+        else:  # a fixed-frequency carrier near the tone (station frame), all at input rate
+            t_in = rx.input_times(m0, cnt)  # station time
+            sky_in = np.zeros(t_in.size, dtype=np.complex128)
+            add_tones(sky_in, [sky], t_ref, rx.input_rate_hz, m0 * dec, clock)
+            if noise_var > 0:
+                add_thermal_noise(sky_in, rng, noise_var)
             sky_in += rfi[1] * np.exp(2j * np.pi * (rfi[0] * t_in + rfi[2]))
-        w.write(rx.process(sky_in, t_in))
+            w.write(rx.process(sky_in, t_in))
         if progress:
             progress(cnt)
     caps = [{"core:sample_start": 0, "core:global_index": 0,

@@ -78,12 +78,12 @@ def fit_clock(t_s, z_s, t_c_s: float, window_s: float, order: int = 1,
     return ClockEstimate(float(t_c_s), coef, int(sel.sum()), float(sigma_s * np.sqrt(cov[0, 0])))
 
 
-def _jump_column(kind: str, t, t_j: float):
+def _jump_column(kind: str, t, t_j):
     if kind == "time":
         return (t >= t_j).astype(float)
     if kind == "frequency":
         return np.where(t >= t_j, t - t_j, 0.0)
-    return 0.0 * t
+    return 0.0 * (t - t_j)
 
 
 #: a jump is accepted when it lowers the residual sum of squares by this many noise
@@ -107,25 +107,36 @@ def fit_clock_jumps(t_s, z_s, t_c_s: float, window_s: float, order: int = 1,
     V = np.vander(t - t_c_s, order + 1, increasing=True)
     r0 = z - V @ base.coef
     rss0 = float(r0 @ r0)
-    best = (0.0, "", 0.0, None)
+    Q, _ = np.linalg.qr(V)
 
-    def trial(kind, t_j):
-        A = np.column_stack([V, _jump_column(kind, t, t_j)])
-        coef, *_ = np.linalg.lstsq(A, z, rcond=None)
-        r = z - A @ coef
-        return rss0 - float(r @ r), kind, float(t_j), coef
+    def best_of(kind, t_js):
+        """The candidate epoch lowering the RSS most: adding a column ``c`` lowers it by
+        ``(c_perp . r0)^2 / |c_perp|^2``, ``c_perp`` = ``c`` less its projection on the
+        polynomial columns (all candidates in one product)."""
+        C = _jump_column(kind, t[:, None], np.asarray(t_js)[None, :])
+        C = C - Q @ (Q.T @ C)
+        nrm = np.einsum("ij,ij->j", C, C)
+        g = np.where(nrm > 1e-300, (r0 @ C) ** 2 / np.where(nrm > 1e-300, nrm, 1.0), 0.0)
+        i = int(np.argmax(g)) if g.size else -1
+        return (float(g[i]), float(t_js[i])) if i >= 0 else (0.0, 0.0)
 
+    best = (0.0, "", 0.0)
     for kind in ("time", "frequency"):
-        for t_j in np.arange(t.min() + step_s, t.max() - step_s, step_s):
-            cand = trial(kind, t_j)
-            if cand[0] > best[0]:
-                best = cand
-    if best[3] is not None:  # refine the epoch to 1 s around the coarse best
+        g, t_j = best_of(kind, np.arange(t.min() + step_s, t.max() - step_s, step_s))
+        if g > best[0]:
+            best = (g, kind, t_j)
+    if best[1]:  # refine the epoch to 1 s around the coarse best
         kind, t0 = best[1], best[2]
-        for t_j in np.arange(t0 - step_s, t0 + step_s + 0.5, 1.0):
-            cand = trial(kind, t_j)
-            if cand[0] > best[0]:
-                best = cand
+        g, t_j = best_of(kind, np.arange(t0 - step_s, t0 + step_s + 0.5, 1.0))
+        if g > best[0]:
+            best = (g, kind, t_j)
+    coef = None
+    if best[1]:
+        A = np.column_stack([V, _jump_column(best[1], t, best[2])])
+        coef, *_ = np.linalg.lstsq(A, z, rcond=None)
+        best = (best[0], best[1], best[2], coef)
+    else:
+        best = (0.0, "", 0.0, None)
     gain, kind, t_j, coef = best
     if coef is None:
         return base

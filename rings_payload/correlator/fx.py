@@ -81,12 +81,15 @@ BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum
 def _rotate_aps(raw, starts, n, L, c_anch, tol, out, bad):
     """Row ``a`` of ``out``: the ``n`` samples of file index ``starts[a]`` on (``raw``: the
     interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6);
-    blocks failing the check are flagged in ``bad``."""
+    blocks failing the check (at ``tol / 2``) are flagged in ``bad``; where the quadratic
+    term stays below ``tol / 2`` over the block it is dropped (a linear phase, cheaper)."""
     for a in range(starts.size):
         for b in range(c_anch.shape[1]):
             s = b * L
             lb = min(L, n - s)
-            ok, c0, beta, alpha = fit_block(c_anch[a, b], lb, tol)
+            ok, c0, beta, alpha = fit_block(c_anch[a, b], lb, 0.5 * tol)
+            if abs(alpha) * lb * lb <= 0.5 * tol:  # the quadratic term is within tolerance
+                alpha = 0.0
             if ok:
                 chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
             else:
@@ -245,8 +248,13 @@ class FxResult:
     segments_per_ap: int
     freqs_hz: np.ndarray
     ap_t1_s: np.ndarray
-    visibilities: np.ndarray  # (n_ap, fft_len) cross power spectra, fftshifted order
+    vis_fft_order: np.ndarray  # (n_ap, fft_len) cross power spectra, FFT bin order
     snr: float
+
+    @property
+    def visibilities(self) -> np.ndarray:
+        """``(n_ap, fft_len)`` cross power spectra in frequency order (``freqs_hz``)."""
+        return sfft.fftshift(self.vis_fft_order, axes=1)
 
     def summary(self, truth=None) -> dict:
         d = {"mode": "fx", "tone": self.tone, "freq_hz": self.freq_hz,
@@ -417,4 +425,4 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
                     residual_rate_hz=rate, t1_s=t1, n_ap=n_ap, ap_s=S * n / fs, fft_len=n,
                     segments_per_ap=S,
                     freqs_hz=sfft.fftshift(freqs), ap_t1_s=times,
-                    visibilities=sfft.fftshift(V, axes=1), snr=snr)
+                    vis_fft_order=V, snr=snr)

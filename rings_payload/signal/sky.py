@@ -117,13 +117,14 @@ PHASE_TOL_CYCLES = 1e-8
 
 
 @njit(cache=True)
-def _sky_anchored(count, T0, rate, n0, x_anch, f, y, phi_cycles, amp, t_lo, h, tau0, coef,
-                  if_c0, if_step, mod_cycles, sym_rate, sym_seed, L, tol, out, bad):
+def _sky_anchored(count, T0, rate, n0, x_anch, lo_anch, f, y, phi_cycles, amp, t_lo, h, tau0,
+                  coef, if_c0, if_step, mod_cycles, sym_rate, sym_seed, L, tol, out, bad):
     """The tones of :func:`_sky_multi` over ``count`` samples at station times
     ``T0 + (n0 + n) / rate``, exact at the anchors (clock errors ``x_anch`` there, 6 per
     block), by :mod:`rings_payload.phasor` recursion between; the symbol position (emission
-    time times symbol rate) linear per block.  Blocks that fail the check are flagged in
-    ``bad`` and left untouched."""
+    time times symbol rate) linear per block; ``lo_anch``: a mixer phase subtracted (cycles,
+    at the anchors).  Blocks that fail the check are flagged in ``bad`` and left
+    untouched."""
     nt = f.size
     c = np.empty((nt, 6))
     u = np.empty((nt, 6))
@@ -141,7 +142,8 @@ def _sky_anchored(count, T0, rate, n0, x_anch, f, y, phi_cycles, amp, t_lo, h, t
             dtau = tau0[i] + q
             for k in range(nt):
                 c[k, j] = _tone_cycles(frac_product(f[k], tau0[i]), f[k], q, dtau, t, y,
-                                       phi_cycles[k], xj, if_c0[k], if_step[k], npos)
+                                       phi_cycles[k], xj, if_c0[k], if_step[k],
+                                       npos) - lo_anch[6 * b + j]
                 u[k, j] = (t - dtau) * sym_rate[k]
         ok = True
         for k in range(nt):
@@ -176,7 +178,8 @@ def _sky_anchored(count, T0, rate, n0, x_anch, f, y, phi_cycles, amp, t_lo, h, t
 
 
 def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: float, n0: int,
-              clock=None, if_hz: list[float] | None = None, exact: bool = False) -> None:
+              clock=None, if_hz: list[float] | None = None, exact: bool = False,
+              lo=None) -> None:
     """Add all ``tones`` of one station (they share its delay model) to ``out``, sampled at
     the station times ``T_n = t_ref_s + (n0 + n) / sample_rate_hz`` by a receiver whose clock
     (and LO) is ahead by ``clock.x_s(T)`` (None: a perfect clock), each tone at its IF
@@ -186,7 +189,11 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
     ``exact``: every phase at every sample (:func:`_sky_multi`, the reference); otherwise
     the anchored recursion (module notes above; agreement to :data:`PHASE_TOL_CYCLES`,
     tested).  The true time of a sample is ``t = T - x(T)`` (``x`` evaluated at the station
-    time: the difference is ``x x'``, below 1e-20 s for the clocks modelled)."""
+    time: the difference is ``x x'``, below 1e-20 s for the clocks modelled).
+
+    ``lo``: a mixer after the sky, ``T -> psi(T)`` cycles (vectorised, e.g. the fast
+    receiver's NCO): the tones are added times ``exp(-2 pi j psi(T_n))``, the mixing
+    folded into the same recursion."""
     count = out.size
     if count == 0:
         return
@@ -205,8 +212,14 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
         T = t_ref_s + (n0 + np.arange(a, b, dtype=float)) / sample_rate_hz
         x = np.zeros(0) if clock is None else np.ascontiguousarray(clock.x_s(T), dtype=float)
         t = T if clock is None else T - x
+        if lo is None:
+            _sky_multi(t, x, f, tones[0].y, phi, amp, d.t_lo_s, d.h_s, d.tau0_s, d.coef,
+                       if_c0, if_step, int(n0) + a, *mod, out[a:b])
+            return
+        part = np.zeros(b - a, dtype=np.complex128)
         _sky_multi(t, x, f, tones[0].y, phi, amp, d.t_lo_s, d.h_s, d.tau0_s, d.coef, if_c0,
-                   if_step, int(n0) + a, *mod, out[a:b])
+                   if_step, int(n0) + a, *mod, part)
+        out[a:b] += part * np.exp(-2j * np.pi * np.asarray(lo(T)))
 
     if exact:
         reference(0, count)
@@ -214,15 +227,15 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
     L = ANCHOR_SAMPLES
     offs = anchor_offsets(count, L)
     nb = offs.shape[0]
-    if clock is None:
-        x = np.zeros(offs.size)
-    else:
-        x = np.ascontiguousarray(clock.x_s(t_ref_s + (n0 + offs.ravel()) / sample_rate_hz),
-                                 dtype=float)
+    T_anch = t_ref_s + (n0 + offs.ravel()) / sample_rate_hz
+    x = np.zeros(offs.size) if clock is None else np.ascontiguousarray(clock.x_s(T_anch),
+                                                                        dtype=float)
+    lo_anch = np.zeros(offs.size) if lo is None else np.ascontiguousarray(lo(T_anch),
+                                                                          dtype=float)
     bad = np.zeros(nb, dtype=np.bool_)
-    _sky_anchored(count, float(t_ref_s), float(sample_rate_hz), int(n0), x, f, tones[0].y,
-                  phi, amp, d.t_lo_s, d.h_s, d.tau0_s, d.coef, if_c0, if_step, *mod, L,
-                  PHASE_TOL_CYCLES, out, bad)
+    _sky_anchored(count, float(t_ref_s), float(sample_rate_hz), int(n0), x, lo_anch, f,
+                  tones[0].y, phi, amp, d.t_lo_s, d.h_s, d.tau0_s, d.coef, if_c0, if_step,
+                  *mod, L, PHASE_TOL_CYCLES, out, bad)
     for b in np.flatnonzero(bad):
         reference(int(b) * L, min(count, (int(b) + 1) * L))
 
