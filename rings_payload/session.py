@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from firmware_model.adc import AdcConfig, efficiency
 
@@ -290,6 +291,16 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
             "samples_per_recording": n_out, "counters": counters, "model": model}
 
 
+@njit(cache=True)
+def _dump(x, dec, out):
+    """Integrate and dump: ``out[m]`` is the mean of ``x[m dec .. m dec + dec - 1]``."""
+    for m in range(out.size):
+        acc = 0.0 + 0.0j
+        for i in range(m * dec, m * dec + dec):
+            acc += x[i]
+        out[m] = acc / dec
+
+
 def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progress) -> dict:
     """One channel through the fast receiver (channel-rate synthesis)."""
     scn = model.scenario
@@ -321,7 +332,8 @@ def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progr
         if rfi is None:  # the tone mixed and dumped; the noise drawn after the dump
             x_in = np.zeros(cnt * dec, dtype=np.complex128)
             add_tones(x_in, [sky], t_ref, rx.input_rate_hz, m0 * dec, clock, lo=nco.cycles)
-            out = x_in.reshape(cnt, dec).mean(axis=1)
+            out = np.empty(cnt, dtype=np.complex128)
+            _dump(x_in, dec, out)
             if noise_var > 0:
                 add_thermal_noise(out, rng, thermal)
             w.write(rx.record(out))

@@ -96,7 +96,7 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
     rotation to ROT_TOL_CYCLES (|difference| <= 2 pi tol |x|) over whole recordings of both
     stations, one of whose clocks jumps by 40 ns (the ground models the jump: blocks across
     it fail their check and are rotated sample by sample, identically)."""
-    from rings_payload.correlator import fx
+    from rings_payload.correlator import rotation as fx
     from rings_payload.correlator.pipeline import _setup
 
     run = generate(_scn(faults={"clock_step_s": 4e-8, "clock_step_at_s": 1.7}), tmp_path)
@@ -106,7 +106,7 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
     for j in range(2):
         rec = su.rs.recs[(j, 0)]
         starts = np.arange(rec.n_samples // n, dtype=np.int64) * n
-        got = fx.rotate_aps(rec, su.gm.delay[j], su.clocks[j], starts, n)
+        got = fx.rotate_runs(rec, su.gm.delay[j], su.clocks[j], starts, n)
         want = np.stack([fx.residual(rec, su.gm.delay[j], su.clocks[j], int(s), n)
                          for s in starts])
         x = np.abs(np.stack([rec.samples(int(s), n) for s in starts]))

@@ -56,7 +56,7 @@ def expected_codes(x: np.ndarray, datatype: str, bits: int, rms: float) -> np.nd
 
 
 def component_rms(rec) -> float:
-    head = np.asarray(rec.raw()[: 2 * RMS_SAMPLES], dtype=np.float64)
+    head = np.asarray(rec.read(0, RMS_SAMPLES), dtype=np.float64)
     return float(np.sqrt(np.mean(head**2)))
 
 
@@ -115,7 +115,7 @@ def test_export_matches_recording(sessions, tmp_path, datatype, bits):
         assert fh.shape == (recs[0].n_samples, len(recs))
         data = fh.read()
     for j, rec in enumerate(recs):
-        raw = np.asarray(rec.raw()).reshape(-1, 2)
+        raw = np.asarray(rec.read(0, rec.n_samples)).reshape(-1, 2)
         rms = component_rms(rec)
         want = expected_codes(raw, datatype, bits, rms)
         got = np.stack([decoded_codes(data[:, j].real, bits),
@@ -205,7 +205,7 @@ def test_gap_frames_are_invalid(sessions, tmp_path, bits):
         frame_ok = np.repeat(valid[tone], spf)
         d = data[:, tone]
         assert np.all(d[~frame_ok] == fill)
-        raw = np.asarray(rec.raw()).reshape(-1, 2)
+        raw = np.asarray(rec.read(0, rec.n_samples)).reshape(-1, 2)
         # stream index n of each stored sample, from its capture's global index
         n_of = np.concatenate([n0 + g + np.arange(c) for g, c in specs[tone]])
         keep = frame_ok[n_of]

@@ -15,7 +15,8 @@ clock estimate):
    delay in it.  The phase is evaluated exactly at 6 anchors per 512 samples and run as a
    quadratic phasor recursion between them (:mod:`rings_payload.phasor`; blocks across a
    kink of the NCO model or a clock jump are rotated sample by sample): agreement with the
-   per-sample rotation to :data:`ROT_TOL_CYCLES`, tested.
+   per-sample rotation to :data:`~rings_payload.correlator.rotation.ROT_TOL_CYCLES`, tested
+   (:mod:`rings_payload.correlator.rotation`).
 2. **Delay alignment** (per segment, as DiFX evaluates its delay model per FFT): the
    a-priori wavefront that reaches station 1 at the segment centre ``t1c`` reaches station 2
    at ``t2c = t2(t1c)``; its sample position in station 2's stream is ``c2``; station 2's
@@ -54,46 +55,11 @@ from numba import njit
 from scipy import fft as sfft
 
 from ..errors import RecordingError
-from ..geometry.delaypoly import cycles_at
-from ..phasor import anchor_offsets, chains_mul, fit_block
-from ..receiver import nco_from_meta
 from .pipeline import _setup
-from .tonephase import file_at, global_at, sample_times
+from .rotation import anchor_cycles, rotate_into
+from .tonephase import file_at, global_at
 
-
-@njit(cache=True)
-def _rotate(x, t, psi, xh, f, d_lo, d_h, tau0, coef, out):
-    """The reference rotation, every phase evaluated at every sample."""
-    for n in range(x.size):
-        th = t[n] - xh[n]
-        dc = cycles_at(f, th, d_lo, d_h, tau0, coef)[0] + f * xh[n]
-        c = psi[n] - math.floor(psi[n]) + dc
-        ph = 2.0 * math.pi * (c - math.floor(c))
-        out[n] = x[n] * complex(math.cos(ph), math.sin(ph))
-
-
-ROT_BLOCK = 512  # samples between exact anchors of the fringe rotation
-ROT_TOL_CYCLES = 1e-8  # largest quadratic-vs-exact phase difference at the check anchors
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
-
-
-@njit(cache=True)
-def _rotate_aps(raw, starts, n, L, c_anch, tol, out, bad):
-    """Row ``a`` of ``out``: the ``n`` samples of file index ``starts[a]`` on (``raw``: the
-    interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6);
-    blocks failing the check (at ``tol / 2``) are flagged in ``bad``; where the quadratic
-    term stays below ``tol / 2`` over the block it is dropped (a linear phase, cheaper)."""
-    for a in range(starts.size):
-        for b in range(c_anch.shape[1]):
-            s = b * L
-            lb = min(L, n - s)
-            ok, c0, beta, alpha = fit_block(c_anch[a, b], lb, 0.5 * tol)
-            if abs(alpha) * lb * lb <= 0.5 * tol:  # the quadratic term is within tolerance
-                alpha = 0.0
-            if ok:
-                chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
-            else:
-                bad[a, b] = True
 
 
 @njit(cache=True)
@@ -155,58 +121,6 @@ def _lag_peak(vm: np.ndarray, fs: float) -> float:
     den = a - 2 * b + c
     frac = 0.5 * (a - c) / den if den != 0 else 0.0
     return -((q if q < m // 2 else q - m) + frac) / (UPSAMPLE * fs)
-
-
-def residual(rec, delay, clock, start: int, count: int) -> np.ndarray:
-    """Fringe-rotated samples ``z`` of file samples ``start .. start+count-1``, every phase
-    evaluated at every sample (the reference of :func:`rotate_aps`)."""
-    x = rec.samples(start, count)
-    t = sample_times(rec, start, count)
-    nco = nco_from_meta(rec.glob["rings:nco"])
-    xh = np.ascontiguousarray(np.broadcast_to(clock(t), t.shape), dtype=float)
-    out = np.empty(count, dtype=np.complex128)
-    f = float(rec.glob["rings:sky_freq_hz"])
-    _rotate(x, t, nco.cycles(t), xh, f, delay.t_lo_s, delay.h_s, delay.tau0_s, delay.coef, out)
-    return out
-
-
-def rotation_cycles(rec, nco, delay, clock, g) -> np.ndarray:
-    """The rotation phase (cycles, modulo 1) at global sample positions ``g`` (real)."""
-    T = float(rec.glob["rings:time"]["start_s"]) + np.asarray(g, dtype=float) / \
-        rec.sample_rate_hz
-    xh = np.broadcast_to(clock(T), T.shape)
-    f = float(rec.glob["rings:sky_freq_hz"])
-    return nco.cycles(T) + delay.cycles(f, T - xh) + f * xh
-
-
-def _anchors(rec, delay, clock, file_starts: np.ndarray, n: int) -> np.ndarray:
-    """Exact rotation phases ``(nap, blocks, 6)`` at the anchors of each run of ``n``."""
-    nco = nco_from_meta(rec.glob["rings:nco"])
-    offs = anchor_offsets(n, ROT_BLOCK)
-    g0 = global_at(rec, file_starts).astype(float)
-    c = rotation_cycles(rec, nco, delay, clock, (g0[:, None, None] + offs[None]).ravel())
-    return c.reshape(file_starts.size, offs.shape[0], 6)
-
-
-def _rotate_into(rec, delay, clock, file_starts, n, c_anch, out) -> None:
-    bad = np.zeros(c_anch.shape[:2], dtype=np.bool_)
-    raw = np.asarray(rec.raw()).view(np.ndarray)
-    _rotate_aps(raw, file_starts, n, ROT_BLOCK, c_anch, ROT_TOL_CYCLES, out, bad)
-    for a, b in zip(*np.nonzero(bad), strict=True):
-        s = int(b) * ROT_BLOCK
-        lb = min(ROT_BLOCK, n - s)
-        out[a, s: s + lb] = residual(rec, delay, clock, int(file_starts[a]) + s, lb)
-
-
-def rotate_aps(rec, delay, clock, file_starts: np.ndarray, n: int) -> np.ndarray:
-    """Fringe-rotated samples of the contiguous runs ``file_starts[a] .. + n``, one per row
-    (anchored recursion, the exact path where a block fails its check)."""
-    file_starts = np.asarray(file_starts, dtype=np.int64)
-    out = np.empty((file_starts.size, n), dtype=np.complex128)
-    if file_starts.size:
-        _rotate_into(rec, delay, clock, file_starts, n,
-                     _anchors(rec, delay, clock, file_starts, n), out)
-    return out
 
 
 def _segment_plan(su, r1, r2, n: int, segs: np.ndarray):
@@ -312,8 +226,8 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
     ok, i1, i2, delta, t1c = _segment_plan(su, r1, r2, n, segs)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
     V = np.zeros((aps.size, n), dtype=np.complex128)
-    c1 = _anchors(r1, gm.delay[0], su.clocks[0], i1, n)
-    c2 = _anchors(r2, gm.delay[1], su.clocks[1], i2, n)
+    c1 = anchor_cycles(r1, gm.delay[0], su.clocks[0], i1, n)
+    c2 = anchor_cycles(r2, gm.delay[1], su.clocks[1], i2, n)
     # batches of ~32k samples per station: rotation, FFT and cross spectrum in cache
     B = max(1, BATCH_SAMPLES // n)
     buf1 = np.empty((min(B, i1.size), n), dtype=np.complex128)
@@ -322,8 +236,8 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
         sl = slice(b0, min(b0 + B, i1.size))
         k = sl.stop - b0
         z1, z2 = buf1[:k], buf2[:k]
-        _rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1)
-        _rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2)
+        rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1)
+        rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2)
         Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
         _cross_acc(Z1, Z2, delta[sl], ap[sl], V)

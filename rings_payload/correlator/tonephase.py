@@ -33,7 +33,7 @@ from numba import njit
 
 from ..clocks.gnss import ClockEstimate
 from ..errors import RecordingError
-from ..geometry.delaypoly import DelayPolynomial, cycles_at
+from ..geometry.delaypoly import DelayPolynomial
 from ..receiver import nco_from_meta
 from ..recording.sigmf_io import Recording
 
@@ -42,21 +42,14 @@ MIN_SEGMENTS = 8  # fewer valid segments than this: no estimate (refused)
 
 
 @njit(cache=True)
-def _segment_sums(x, seg, t_arr, psi_arr, xh_arr, f, w0, t_ev, d_lo, d_h, tau0, coef,
-                  sums, power, counts, tsum):
-    for n in range(x.size):
-        t = t_arr[n]
-        psi = psi_arr[n]
-        xh = xh_arr[n]  # clock estimate x_hat(T): true time t_hat = T - x_hat
-        th = t - xh
-        dc = cycles_at(f, th, d_lo, d_h, tau0, coef)[0] + f * xh
-        c = psi - math.floor(psi) + dc
-        ph = 2.0 * math.pi * (c - math.floor(c)) - w0 * (th - t_ev)
+def _accumulate(z, seg, t, sums, power, counts, tsum):
+    """Segment sums of the rotated samples ``z``: sum, power, count and time sum."""
+    for n in range(z.size):
         s = seg[n]
-        sums[s] += x[n] * complex(math.cos(ph), math.sin(ph))
-        power[s] += x[n].real * x[n].real + x[n].imag * x[n].imag
+        sums[s] += z[n]
+        power[s] += z[n].real * z[n].real + z[n].imag * z[n].imag
         counts[s] += 1.0
-        tsum[s] += t
+        tsum[s] += t[n]
 
 
 @dataclass
@@ -148,17 +141,18 @@ def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
     power = np.zeros(n_seg)
     counts = np.zeros(n_seg)
     tsum = np.zeros(n_seg)
+    from .rotation import rotate_runs  # (rotation uses this module's index maps)
+
     for m0 in range(0, n, BLOCK):
-        x = rec.samples(start + m0, min(BLOCK, n - m0))
-        bad = ~np.isfinite(x)
+        cnt = min(BLOCK, n - m0)
+        z = rotate_runs(rec, delay, clock, [start + m0], cnt, w0, t_ev, nco)[0]
+        bad = ~np.isfinite(z)
         if bad.any():
             raise RecordingError(f"{rec.data_path}: non-finite sample (NaN or Inf) at index "
                                  f"{start + m0 + int(np.argmax(bad))}; accepted: finite values")
-        t = sample_times(rec, start + m0, x.size)
-        seg = (global_index(rec, start + m0, x.size) - g0) // seg_len
-        xh = np.ascontiguousarray(np.broadcast_to(clock(t), t.shape), dtype=float)
-        _segment_sums(x, seg, t, nco.cycles(t), xh, f, w0, t_ev, delay.t_lo_s, delay.h_s,
-                      delay.tau0_s, delay.coef, sums, power, counts, tsum)
+        g = global_index(rec, start + m0, cnt)
+        t = float(rec.glob["rings:time"]["start_s"]) + g / rec.sample_rate_hz
+        _accumulate(z, (g - g0) // seg_len, t, sums, power, counts, tsum)
     keep = counts > 0
     index = np.nonzero(keep)[0]
     counts = counts[keep]

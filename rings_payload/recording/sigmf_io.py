@@ -156,14 +156,15 @@ class Recording:
         dt, nc = DATATYPES[self.datatype]
         return os.path.getsize(self.data_path) // (dt.itemsize * nc)
 
-    def raw(self) -> np.ndarray:
-        """Memory map of the interleaved components (no scaling), made once per
-        recording (read-only; the operating system pages it in and out)."""
-        m = self.__dict__.get("_raw")
-        if m is None:
-            dt, _ = DATATYPES[self.datatype]
-            m = self.__dict__["_raw"] = np.memmap(self.data_path, dtype=dt, mode="r")
-        return m
+    def read(self, start: int, count: int) -> np.ndarray:
+        """The interleaved components of samples ``start .. start+count-1`` (no scaling),
+        read from the file (not memory-mapped: pages read stay out of the process's
+        resident set, so memory does not grow with what has been read)."""
+        dt, nc = DATATYPES[self.datatype]
+        start = max(0, int(start))
+        count = max(0, min(int(count), self.n_samples - start))
+        return np.fromfile(self.data_path, dtype=dt, count=nc * count,
+                           offset=start * nc * dt.itemsize)
 
     def segments(self) -> list[tuple[int, int, int]]:
         """Contiguous runs of the recording as ``(sample_start, global_index, count)``.
@@ -185,7 +186,7 @@ class Recording:
 
     def samples(self, start: int, count: int) -> np.ndarray:
         """``count`` complex samples from ``start`` (complex128, in recorded units)."""
-        r = self.raw()[2 * start: 2 * (start + count)].astype(np.float64)
+        r = self.read(start, count).astype(np.float64)
         return r[0::2] + 1j * r[1::2]
 
 

@@ -254,7 +254,7 @@ class Quantiser:
     def choose(cls, rec: Recording, bits: int) -> Quantiser:
         """The conversion for ``rec`` at ``bits``, from the RMS of its first samples."""
         n = min(RMS_SAMPLES, rec.n_samples)
-        head = np.asarray(rec.raw()[: 2 * n], dtype=np.float64)
+        head = np.asarray(rec.read(0, n), dtype=np.float64)
         if not np.all(np.isfinite(head)):
             raise RecordingError(f"{rec.data_path}: non-finite samples among the first {n}; "
                                  "accepted: finite values")
@@ -500,7 +500,6 @@ def export_vdif(inputs: list[str | Path], out: str | Path, bits: int = 8,
               "complex_data": 1, "bits_per_sample_minus_1": bits - 1,
               "station_id": (ord(code[0]) << 8) | ord(code[1]), "edv": 0}
     tids = np.array(order, dtype=np.int64)
-    raws = {tid: threads[tid].rec.raw() for tid in order}
     chunk_frames = max(1, CHUNK_SAMPLES // spf)
     n_invalid = 0
     with atomic_path(out, force) as tmp, open(tmp, "wb") as fh:
@@ -516,7 +515,7 @@ def export_vdif(inputs: list[str | Path], out: str | Path, bits: int = 8,
                     if lo >= hi:
                         continue
                     a = s0 + lo * spf - n_start
-                    x = raws[tid][2 * a: 2 * (a + (hi - lo) * spf)]
+                    x = t.rec.read(a, (hi - lo) * spf)
                     if t.quantiser.scale is not None and not np.all(np.isfinite(x)):
                         raise RecordingError(f"{t.rec.data_path}: non-finite samples in "
                                              f"{a}..{a + (hi - lo) * spf}; accepted: finite")

@@ -1,0 +1,126 @@
+"""Fringe rotation: a recording's samples counter-rotated by the phase the receiver and the
+a-priori model put in, the first step of both correlators (:mod:`.tonephase`, :mod:`.fx`).
+
+For file samples at station times ``T`` (from their global index, :func:`.tonephase.
+global_at`), with the ground's clock estimate ``x_hat`` (true time ``t_hat = T - x_hat``),
+the logged NCO phase ``psi`` and the a-priori delay ``dtau`` at the sky frequency ``f``::
+
+    z = x exp(+2 pi j [psi(T) + f (dtau(t_hat) + x_hat(T))] - j w0 (t_hat - t_ev))
+
+(``w0``: an extra counter-rotation in rad/s about ``t_ev``, the tone correlator's residual
+rate; 0 for FX).  :func:`residual` evaluates it at every sample (the reference);
+:func:`rotate_into` at 6 anchors per :data:`ROT_BLOCK` samples, by phasor recursion between
+(:mod:`rings_payload.phasor`), and sample by sample where a block fails the check (a kink of
+the NCO model, a clock jump, a capture boundary); agreement to :data:`ROT_TOL_CYCLES`,
+tested (tests/test_fx.py, tests/test_correlator.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..geometry.delaypoly import cycles_at
+from ..phasor import anchor_offsets, chains_mul, fit_block
+from ..receiver import nco_from_meta
+from .tonephase import global_at, sample_times
+
+ROT_BLOCK = 512  # samples between exact anchors of the fringe rotation
+ROT_TOL_CYCLES = 1e-8  # largest quadratic-vs-exact phase difference at the check anchors
+
+
+@njit(cache=True)
+def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
+    """The reference rotation, every phase evaluated at every sample."""
+    for n in range(x.size):
+        th = t[n] - xh[n]
+        dc = cycles_at(f, th, d_lo, d_h, tau0, coef)[0] + f * xh[n]
+        c = psi[n] - math.floor(psi[n]) + dc
+        ph = 2.0 * math.pi * (c - math.floor(c)) - w0 * (th - t_ev)
+        out[n] = x[n] * complex(math.cos(ph), math.sin(ph))
+
+
+@njit(cache=True)
+def _rotate_rows(raw, starts, n, L, c_anch, tol, out, bad):
+    """Row ``a`` of ``out``: the ``n`` samples of file index ``starts[a]`` on (``raw``: the
+    interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6);
+    blocks failing the check (at ``tol / 2``) are flagged in ``bad``; where the quadratic
+    term stays below ``tol / 2`` over the block it is dropped (a linear phase, cheaper)."""
+    for a in range(starts.size):
+        for b in range(c_anch.shape[1]):
+            s = b * L
+            lb = min(L, n - s)
+            ok, c0, beta, alpha = fit_block(c_anch[a, b], lb, 0.5 * tol)
+            if abs(alpha) * lb * lb <= 0.5 * tol:  # the quadratic term is within tolerance
+                alpha = 0.0
+            if ok:
+                chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
+            else:
+                bad[a, b] = True
+
+
+def residual(rec, delay, clock, start: int, count: int, w0: float = 0.0,
+             t_ev: float = 0.0, nco=None) -> np.ndarray:
+    """Rotated samples ``z`` of file samples ``start .. start+count-1``, every phase
+    evaluated at every sample (the reference of :func:`rotate_into`)."""
+    x = rec.samples(start, count)
+    t = sample_times(rec, start, count)
+    nco = nco or nco_from_meta(rec.glob["rings:nco"])
+    xh = np.ascontiguousarray(np.broadcast_to(clock(t), t.shape), dtype=float)
+    out = np.empty(count, dtype=np.complex128)
+    f = float(rec.glob["rings:sky_freq_hz"])
+    _rotate(x, t, nco.cycles(t), xh, f, float(w0), float(t_ev), delay.t_lo_s, delay.h_s,
+            delay.tau0_s, delay.coef, out)
+    return out
+
+
+def anchor_cycles(rec, delay, clock, file_starts: np.ndarray, n: int, w0: float = 0.0,
+                  t_ev: float = 0.0, nco=None) -> np.ndarray:
+    """The rotation phase (cycles, any whole-cycle offset) ``(runs, blocks, 6)`` at the
+    anchors of each run of ``n`` file samples from ``file_starts``; a real file position
+    ``p`` is at global index ``global_at(floor p) + frac p``."""
+    file_starts = np.asarray(file_starts, dtype=np.int64)
+    nco = nco or nco_from_meta(rec.glob["rings:nco"])
+    offs = anchor_offsets(n, ROT_BLOCK)
+    p = (file_starts[:, None, None] + offs[None]).ravel()
+    ip = np.minimum(np.floor(p).astype(np.int64), rec.n_samples - 1)
+    g = global_at(rec, ip) + (p - ip)
+    T = float(rec.glob["rings:time"]["start_s"]) + g / rec.sample_rate_hz
+    xh = np.broadcast_to(clock(T), T.shape)
+    f = float(rec.glob["rings:sky_freq_hz"])
+    th = T - xh
+    c = nco.cycles(T) + delay.cycles(f, th) + f * xh - w0 * (th - t_ev) / (2.0 * math.pi)
+    return c.reshape(file_starts.size, offs.shape[0], 6)
+
+
+def rotate_into(rec, delay, clock, file_starts, n: int, c_anch: np.ndarray, out: np.ndarray,
+                w0: float = 0.0, t_ev: float = 0.0, nco=None) -> None:
+    """``out[a]`` = the rotated samples of the run ``file_starts[a] .. + n`` (anchors
+    ``c_anch`` from :func:`anchor_cycles` with the same ``w0, t_ev``)."""
+    file_starts = np.asarray(file_starts, dtype=np.int64)
+    bad = np.zeros(c_anch.shape[:2], dtype=np.bool_)
+    if file_starts.size == 0:
+        return
+    s0 = int(file_starts.min())  # one read covers the runs (consecutive, or nearly)
+    raw = rec.read(s0, int(file_starts.max()) + n - s0)
+    _rotate_rows(raw, file_starts - s0, n, ROT_BLOCK, c_anch, ROT_TOL_CYCLES, out, bad)
+    for a, b in zip(*np.nonzero(bad), strict=True):
+        s = int(b) * ROT_BLOCK
+        lb = min(ROT_BLOCK, n - s)
+        out[a, s: s + lb] = residual(rec, delay, clock, int(file_starts[a]) + s, lb, w0, t_ev,
+                                     nco)
+
+
+def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
+                t_ev: float = 0.0, nco=None) -> np.ndarray:
+    """Rotated samples of the runs ``file_starts[a] .. + n``, one per row (``nco``: the
+    recording's parsed ``rings:nco``, to save parsing it again)."""
+    file_starts = np.asarray(file_starts, dtype=np.int64)
+    out = np.empty((file_starts.size, n), dtype=np.complex128)
+    if file_starts.size:
+        nco = nco or nco_from_meta(rec.glob["rings:nco"])
+        c = anchor_cycles(rec, delay, clock, file_starts, n, w0, t_ev, nco)
+        rotate_into(rec, delay, clock, file_starts, n, c, out, w0, t_ev, nco)
+    return out
