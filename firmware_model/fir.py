@@ -85,8 +85,11 @@ def response(taps: np.ndarray, f_cycles: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def _fir(x, ring, ptr, h, D, phase, shift, full, out, sat):
-    """``ring`` holds the last ``L - 1`` inputs (interleaved), ``ptr[0]`` the slot of the
-    oldest; the new sample enters after the output due at it is formed."""
+    """``ring`` holds the last ``L - 1`` inputs (interleaved) twice over, at slots ``p`` and
+    ``p + L - 1``, so that the ``L - 1`` most recent, oldest first, are the contiguous slots
+    ``ptr[0] .. ptr[0] + L - 2`` (a straight dot product; integer sums do not depend on
+    their order, so the bits are those of any other order); the new sample enters after the
+    output due at it is formed."""
     L = h.size
     nh = L - 1
     m = 0
@@ -94,20 +97,21 @@ def _fir(x, ring, ptr, h, D, phase, shift, full, out, sat):
         phase[0] += 1
         if phase[0] == D:
             phase[0] = 0
+            p = ptr[0]
             for c in range(2):
                 acc = h[0] * x[2 * n + c]
-                slot = ptr[0]
                 for q in range(nh):  # q = 0: the newest stored sample (x[j - 1])
-                    slot = slot - 1 if slot > 0 else nh - 1
-                    acc += h[q + 1] * ring[2 * slot + c]
+                    acc += h[q + 1] * ring[2 * (p + nh - 1 - q) + c]
                 r, s = saturate(rhaz(acc, shift), full)
                 sat[0] += s
                 out[2 * m + c] = r
             m += 1
         if nh > 0:
-            ring[2 * ptr[0]] = x[2 * n]
-            ring[2 * ptr[0] + 1] = x[2 * n + 1]
-            ptr[0] = (ptr[0] + 1) % nh
+            p = ptr[0]
+            for c in range(2):
+                ring[2 * p + c] = x[2 * n + c]
+                ring[2 * (p + nh) + c] = x[2 * n + c]
+            ptr[0] = (p + 1) % nh
     return m
 
 
@@ -118,7 +122,7 @@ class Fir:
         self.config = config
         self.h = np.ascontiguousarray(taps_int, dtype=np.int64)
         self.in_bits, self.out_bits = in_bits, in_bits + 1
-        self.ring = np.zeros(2 * (self.h.size - 1), dtype=np.int64)
+        self.ring = np.zeros(4 * (self.h.size - 1), dtype=np.int64)
         self.ptr = np.zeros(1, dtype=np.int64)
         self.phase = np.zeros(1, dtype=np.int64)
         self.saturated = np.zeros(1, dtype=np.int64)
