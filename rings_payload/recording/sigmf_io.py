@@ -151,7 +151,16 @@ class Recording:
     def sample_rate_hz(self) -> float:
         return float(self.glob["core:sample_rate"])
 
-    @property
+    def close(self) -> None:
+        """Close the data file if :meth:`read` opened it (a later read reopens it)."""
+        fh = self.__dict__.pop("_fh", None)
+        if fh is not None:
+            fh.close()
+
+    def __del__(self):
+        self.close()
+
+    @functools.cached_property
     def n_samples(self) -> int:
         dt, nc = DATATYPES[self.datatype]
         return os.path.getsize(self.data_path) // (dt.itemsize * nc)
@@ -163,10 +172,21 @@ class Recording:
         dt, nc = DATATYPES[self.datatype]
         start = max(0, int(start))
         count = max(0, min(int(count), self.n_samples - start))
-        return np.fromfile(self.data_path, dtype=dt, count=nc * count,
-                           offset=start * nc * dt.itemsize)
+        fh = self.__dict__.get("_fh")
+        if fh is None:
+            fh = self.__dict__["_fh"] = open(self.data_path, "rb")  # noqa: SIM115
+        fh.seek(start * nc * dt.itemsize)
+        return np.fromfile(fh, dtype=dt, count=nc * count)
+
+    @functools.cached_property
+    def _segments(self) -> list[tuple[int, int, int]]:
+        return self._read_segments()
 
     def segments(self) -> list[tuple[int, int, int]]:
+        """:meth:`_read_segments`, parsed once."""
+        return self._segments
+
+    def _read_segments(self) -> list[tuple[int, int, int]]:
         """Contiguous runs of the recording as ``(sample_start, global_index, count)``.
 
         Each SigMF capture starts a run: ``core:sample_start`` is its first sample in the
