@@ -64,6 +64,29 @@ def telemetry(scn, k: int) -> dict:
             "symbol_seed": (scn.seed * 1_000_003 + k) % (1 << 62)}
 
 
+def sky_components(scn, k: int, delay, amplitude: float,
+                   phase_rad: float) -> tuple[list[SkyTone], list[float]]:
+    """What station ``j`` (through its ``delay``) receives of tone ``k``, as
+    :class:`~rings_payload.signal.sky.SkyTone` components and their offsets from the tone's
+    frequency (Hz).  A carrier (plain or with telemetry) is one component.  A noise source
+    (``modulation = "noise"``, quasar-like) is ``noise_lines`` lines of equal power at
+    frequencies uniform over ``noise_bandwidth_hz`` about the tone and with uniform random
+    phases, drawn from the scenario's seed and the tone's index: the same emission at both
+    stations, each delayed by its own light time; by the central limit theorem a
+    Gaussian, noise-like signal with a flat band (its lines do not fall on a grid, so its
+    autocorrelation has no repeat within a session)."""
+    t = scn.tones[k]
+    y = scn.target["frac_freq_offset"]
+    if t.modulation != "noise":
+        return [SkyTone(t.freq_hz, delay, amplitude, y, phase_rad, **telemetry(scn, k))], [0.0]
+    rng = np.random.default_rng(np.random.SeedSequence(scn.seed, spawn_key=(0x9A5A, k)))
+    off = (rng.random(t.noise_lines) - 0.5) * t.noise_bandwidth_hz
+    ph = rng.random(t.noise_lines) * 2 * np.pi
+    a = amplitude / math.sqrt(t.noise_lines)
+    return ([SkyTone(t.freq_hz + float(o), delay, a, y, phase_rad + float(p))
+             for o, p in zip(off, ph, strict=True)], [float(o) for o in off])
+
+
 def rfi_offset_hz(model, j: int, k: int) -> float:
     """Where the ``[faults]`` interferer sits relative to tone ``k``'s nominal frequency in
     the station's frame: ``rfi_offset_hz`` from the tone as received at mid-session (the
@@ -253,9 +276,13 @@ def run_station(model, j: int, writers: list[RecordingWriter], progress=None) ->
     fs_ch = rx["channel_rate_hz"]
     thermal = bool(scn.noise["thermal"])
     snr = [undb(model.budgets[j][k].snr_per_sample_db) for k in range(len(scn.tones))]
-    tones = [SkyTone(t.freq_hz, model.delay_true[j], math.sqrt(snr[k]),
-                     scn.target["frac_freq_offset"], model.tx_phase_rad[k], **telemetry(scn, k))
-             for k, t in enumerate(scn.tones)]
+    tones = list(scn.tones)
+    comps, comp_if = [], []  # every sky component of every tone, and its IF
+    for k in range(len(tones)):
+        c, off = sky_components(scn, k, model.delay_true[j], math.sqrt(snr[k]),
+                                model.tx_phase_rad[k])
+        comps += c
+        comp_if += [plan.if_hz[k] + o for o in off]
     rng = model.noise_rng(j, 0)
     clock = model.clocks[j]
     sigma = math.sqrt(0.5 * ((D if thermal else 0.0) + sum(snr)))
@@ -274,7 +301,7 @@ def run_station(model, j: int, writers: list[RecordingWriter], progress=None) ->
 
     def analog(n0: int, count: int) -> np.ndarray:
         out = np.zeros(count, dtype=np.complex128)
-        add_tones(out, tones, plan.t_adc0_s, fs, n0, clock, plan.if_hz)
+        add_tones(out, comps, plan.t_adc0_s, fs, n0, clock, comp_if)
         if rfi is not None:
             f_if, amp, ph0 = rfi
             c = ph0 + frac_product_array(f_if / fs, n0 + np.arange(count, dtype=float))

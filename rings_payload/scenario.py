@@ -104,11 +104,17 @@ FIELDS: dict[str, tuple[Field, ...]] = {
         Field("freq_hz", "float", REQUIRED, 1e6, 1e12, doc="sky frequency of the tone"),
         Field("power_fraction", "float", 1.0, 0.0, 1.0, lo_open=True,
               doc="fraction of the received power S in this tone (paper: 1)"),
-        Field("modulation", "choice", "none", choices=("none", "pm-bpsk"),
-              doc="'pm-bpsk': telemetry phase-modulated on this tone (NRZ, residual carrier)"),
+        Field("modulation", "choice", "none", choices=("none", "pm-bpsk", "noise"),
+              doc="'pm-bpsk': telemetry phase-modulated on this tone (NRZ, residual carrier); "
+                  "'noise': a quasar-like noise source centred on freq_hz (FX mode only)"),
         Field("mod_index_rad", "float", 1.0, 0.0, 1.5707963267948966,
               doc="peak phase deviation of the telemetry (carrier keeps cos^2 of the power)"),
         Field("symbol_rate_hz", "float", 1e4, 1.0, 1e9, doc="telemetry symbol rate"),
+        Field("noise_bandwidth_hz", "float", 2e4, 1.0, 1e9,
+              doc="noise source: width of its flat band (at most fir_pass_fraction x "
+                  "channel_rate_hz)"),
+        Field("noise_lines", "int", 256, 8, 65536,
+              doc="noise source: random-phase lines at random frequencies making it up"),
     ),
     "receiver": (
         Field("model", "choice", "firmware", choices=("firmware", "fast"),
@@ -271,6 +277,8 @@ class Tone:
     modulation: str = "none"
     mod_index_rad: float = 1.0
     symbol_rate_hz: float = 1e4
+    noise_bandwidth_hz: float = 2e4
+    noise_lines: int = 256
 
 
 @dataclass(frozen=True)
@@ -375,6 +383,13 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
         raise ScenarioError(f"{source}: [[tones]]: tone names and freq_hz must be unique")
 
     rx = out["receiver"]
+    for i, t in enumerate(tones):
+        if t.modulation == "noise" and t.noise_bandwidth_hz > rx["fir_pass_fraction"] * \
+                rx["channel_rate_hz"]:
+            raise ScenarioError(
+                f"{source}: [[tones]][{i}].noise_bandwidth_hz = {t.noise_bandwidth_hz!r}: "
+                f"wider than the channel's passband; accepted: at most fir_pass_fraction x "
+                f"channel_rate_hz = {rx['fir_pass_fraction'] * rx['channel_rate_hz']:g} Hz")
     input_rate = rx["channel_rate_hz"] * rx["decimation"]
     if out["session"]["duration_s"] * rx["channel_rate_hz"] < 64:
         raise ScenarioError(

@@ -39,13 +39,13 @@ from .geometry.orbits import (
     geostationary_radius_m,
 )
 from .geometry.target import FixedTarget, SEL1Target, TabulatedTarget, Target, perturbed_table
-from .payload import firmware_config, latches_for, rfi_offset_hz, run_station, telemetry
+from .payload import firmware_config, latches_for, rfi_offset_hz, run_station, sky_components
 from .receiver import FastReceiver, NcoModel
 from .recording import extension
 from .recording.sigmf_io import RecordingWriter, paths_for, write_collection
 from .scenario import Scenario, fault_station_index
 from .signal.linkbudget import LinkBudget, link_budget, undb
-from .signal.sky import SkyTone, add_thermal_noise, add_tones
+from .signal.sky import add_thermal_noise, add_tones
 from .timebase import format_utc, gmst_rad
 
 EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
@@ -206,6 +206,7 @@ def _meta_global(model: SessionModel, j: int, k: int, sample_rate_hz: float, sta
         "rings:tone_name": tone.name,
         "rings:tone_index": k,
         "rings:sky_freq_hz": tone.freq_hz,
+        "rings:signal": signal_meta(tone),
         "rings:time": {"epoch_utc": format_utc(scn.epoch), "start_s": start_s,
                        "clock": scn.clock["preset"], "gnss_1pps": pps},
         "rings:receiver": receiver,
@@ -291,6 +292,17 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
             "samples_per_recording": n_out, "counters": counters, "model": model}
 
 
+def signal_meta(tone) -> dict:
+    """``rings:signal``: what the channel holds (the correlators pick their channels by it)."""
+    if tone.modulation == "noise":
+        return {"kind": "noise", "bandwidth_hz": tone.noise_bandwidth_hz,
+                "lines": tone.noise_lines}
+    if tone.modulation == "pm-bpsk":
+        return {"kind": "pm-bpsk", "mod_index_rad": tone.mod_index_rad,
+                "symbol_rate_hz": tone.symbol_rate_hz}
+    return {"kind": "carrier"}
+
+
 @njit(cache=True)
 def _dump(x, dec, out):
     """Integrate and dump: ``out[m]`` is the mean of ``x[m dec .. m dec + dec - 1]``."""
@@ -316,8 +328,9 @@ def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progr
     nco = NcoModel.from_predicts(tone.freq_hz, model.predicts[j], 0.0, rcv["nco_update_s"], T)
     rx = FastReceiver(fs, dec, nco, rcv["output_datatype"], rcv["agc_rms_fraction"],
                       input_power=snr + thermal, adc_efficiency=eta)
-    sky = SkyTone(tone.freq_hz, model.delay_true[j], math.sqrt(snr),
-                  scn.target["frac_freq_offset"], model.tx_phase_rad[k], **telemetry(scn, k))
+    # components at their offsets from the channel's LO (a noise source's lines), as IFs
+    sky, sky_if = sky_components(scn, k, model.delay_true[j], math.sqrt(snr),
+                                 model.tx_phase_rad[k])
     rng, noise_var = model.noise_rng(j, k), float(dec) * thermal
     t_ref = rx.t0_s - 0.5 * (dec - 1) / rx.input_rate_hz  # input sample n at t_ref + n / f_in
     clock = model.clocks[j]
@@ -331,7 +344,8 @@ def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progr
         cnt = min(block, n_out - m0)
         if rfi is None:  # the tone mixed and dumped; the noise drawn after the dump
             x_in = np.zeros(cnt * dec, dtype=np.complex128)
-            add_tones(x_in, [sky], t_ref, rx.input_rate_hz, m0 * dec, clock, lo=nco.cycles)
+            add_tones(x_in, sky, t_ref, rx.input_rate_hz, m0 * dec, clock, sky_if,
+                      lo=nco.cycles)
             out = np.empty(cnt, dtype=np.complex128)
             _dump(x_in, dec, out)
             if noise_var > 0:
@@ -340,7 +354,7 @@ def _fast_channel(model: SessionModel, j: int, k: int, w: RecordingWriter, progr
         else:  # a fixed-frequency carrier near the tone (station frame), all at input rate
             t_in = rx.input_times(m0, cnt)  # station time
             sky_in = np.zeros(t_in.size, dtype=np.complex128)
-            add_tones(sky_in, [sky], t_ref, rx.input_rate_hz, m0 * dec, clock)
+            add_tones(sky_in, sky, t_ref, rx.input_rate_hz, m0 * dec, clock, sky_if)
             if noise_var > 0:
                 add_thermal_noise(sky_in, rng, noise_var)
             sky_in += rfi[1] * np.exp(2j * np.pi * (rfi[0] * t_in + rfi[2]))

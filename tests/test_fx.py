@@ -132,3 +132,38 @@ def test_cross_spectrum_kernel_equals_its_formula(n):
     W = Z1 * np.conj(Z2) * np.exp(-2j * np.pi * np.fft.fftfreq(n)[None, :] * delta[:, None])
     want = np.stack([W[0] + W[1], W[2], W[3] + W[4]])
     assert np.abs(V - want).max() < 1e-13 * np.abs(want).max()
+
+
+QSO = [{"name": "qso", "freq_hz": 32e9, "modulation": "noise", "noise_bandwidth_hz": 6e4,
+        "noise_lines": 256}, {"name": "t100k", "freq_hz": 32.0001e9},
+       {"name": "t200k", "freq_hz": 32.0002e9}]
+
+
+def test_quasar_like_noise_source_is_noise_like_and_fx_finds_its_delay(tmp_path):
+    """A noise source (256 random-phase lines over 60 kHz, the same emission at both
+    stations): its recorded samples have the circular-Gaussian moment ratio
+    E|z|^4 / E|z|^2^2 = 2 - 1/K (to 3 %) and nearly all their power inside the band; FX
+    recovers a 1e-6 rad a-priori error's ~0.16 us residual from it (noiseless) to 5 % and
+    5 formal sigmas; the tone correlator leaves the noise channel out and uses the two
+    carriers."""
+    from rings_payload.correlator.pipeline import correlate
+    from rings_payload.recording.sigmf_io import open_recording
+
+    sc = short(session={"duration_s": 4.0, "seed": 5}, tones=QSO, receiver=RX,
+               noise={"thermal": False}, target={"prior_direction_error_rad": 1e-6})
+    run = generate(sc, tmp_path)
+    rec = open_recording(next(m for m in run["recordings"] if "GEO-E_qso" in m.name))
+    assert rec.glob["rings:signal"]["kind"] == "noise"
+    z = rec.samples(0, rec.n_samples)
+    p2 = np.mean(np.abs(z) ** 2)
+    assert abs(np.mean(np.abs(z) ** 4) / p2**2 / (2 - 1 / 256) - 1) < 0.03
+    spec = np.abs(np.fft.fft(z)) ** 2
+    inband = np.abs(np.fft.fftfreq(z.size, 1 / 1e5)) <= 3.1e4
+    assert spec[inband].sum() / spec.sum() > 0.99
+    s = fx_correlate([run["collection"]], tone="qso").summary(Truth.load(run["truth"]))
+    apriori_error = s["apriori_delay_s"] - s["delay_true_s"]
+    assert abs(apriori_error) > 1e-7
+    assert abs(s["delay_error_s"]) < 0.05 * abs(apriori_error)
+    assert abs(s["delay_error_s"]) < 5 * s["delay_sigma_s"]
+    res = correlate([run["collection"]])
+    assert res.rs.tone_names == ["t100k", "t200k"]

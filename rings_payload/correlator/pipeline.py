@@ -58,8 +58,10 @@ def masked_spans(rec: Recording) -> list[list[float]]:
     return out
 
 
-def gather(inputs: list[str | Path]) -> RecordingSet:
-    """Open a collection or explicit ``.sigmf-meta`` files and check they form one session."""
+def gather(inputs: list[str | Path], carriers_only: bool = False) -> RecordingSet:
+    """Open a collection or explicit ``.sigmf-meta`` files and check they form one session;
+    ``carriers_only``: leave out noise-source channels (``rings:signal.kind = "noise"``),
+    which have no tone phase (the tone correlator's choice; FX takes every channel)."""
     metas: list[Path] = []
     for p in inputs:
         p = Path(p)
@@ -72,6 +74,13 @@ def gather(inputs: list[str | Path]) -> RecordingSet:
     if not metas:
         raise RecordingError("no recordings given; pass a .sigmf-collection or .sigmf-meta files")
     recs = [open_recording(m) for m in metas]
+    if carriers_only:
+        noise = [r for r in recs if (r.glob.get("rings:signal") or {}).get("kind") == "noise"]
+        recs = [r for r in recs if r not in noise]
+        if noise and not recs:
+            raise RecordingError(f"{noise[0].meta_path}: only noise-source channels; "
+                                 "accepted for tone correlation: carrier tones (correlate "
+                                 "a noise source with --mode fx)")
     sessions = {r.glob["rings:session"] for r in recs}
     if len(sessions) != 1:
         raise RecordingError(f"recordings from different sessions: {sorted(sessions)}; "
@@ -305,8 +314,8 @@ def _capped(window_s: float, rec: Recording, centre_s: float) -> float:
     return min(window_s, 2.0 * min(centre_s - min(t), max(t) - centre_s) + 1.0)
 
 
-def _setup(inputs, clock_window_s, clock_order) -> _Setup:
-    rs = gather(inputs)
+def _setup(inputs, clock_window_s, clock_order, carriers_only: bool = False) -> _Setup:
+    rs = gather(inputs, carriers_only)
     r0, r1 = rs.recs[(0, 0)], rs.recs[(1, 0)]
     fs = r0.sample_rate_hz
     spans = []
@@ -385,7 +394,7 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
     """Correlate one session.  ``clock_window_s``: the GNSS correction interval (None: the
     one that minimises the predicted residual for the declared clock, see
     :func:`~rings_payload.clocks.gnss.best_window_s`)."""
-    su = _setup(inputs, clock_window_s, clock_order)
+    su = _setup(inputs, clock_window_s, clock_order, carriers_only=True)
     centre = 0.5 * (max(s[0] for s in su.spans_s) + min(s[1] for s in su.spans_s))
     return _estimate(su, centre, seg_s)
 
@@ -395,7 +404,7 @@ def correlate_series(inputs: list[str | Path], slice_s: float, seg_s: float | No
     """Raw, unfiltered estimates on consecutive slices of ``slice_s`` seconds (the paper's
     theta-over-the-session figures).  Each slice of station 1 is paired with the slice of
     station 2 that holds the same a-priori wavefront."""
-    su = _setup(inputs, clock_window_s, 1)
+    su = _setup(inputs, clock_window_s, 1, carriers_only=True)
     fs = su.rs.recs[(0, 0)].sample_rate_hz
     n_slice = int(round(slice_s * fs))
     seg_s = seg_s or min(0.1, slice_s / 10)

@@ -21,6 +21,10 @@ GLOBAL_FIELDS: tuple[tuple[str, str, bool, str], ...] = (
     ("rings:tone_index", "integer", True, "index of the tone in the tone plan"),
     ("rings:sky_freq_hz", "double", True,
      "nominal sky frequency of the tone; the channel is centred on it (also core:frequency)"),
+    ("rings:signal", "object", False,
+     "what the channel holds: kind 'carrier', 'pm-bpsk' (telemetry on the carrier: "
+     "mod_index_rad, symbol_rate_hz) or 'noise' (a quasar-like source: bandwidth_hz, lines; "
+     "correlated in FX mode only); absent: a carrier"),
     ("rings:time", "object", True,
      "epoch_utc (session epoch, ns digits), start_s (station time of global index 0, the "
      "stream's first sample: sample g of the stream is at start_s + g/core:sample_rate), "
@@ -46,6 +50,7 @@ GLOBAL_FIELDS: tuple[tuple[str, str, bool, str], ...] = (
 )
 
 OBJECT_KEYS = {
+    "rings:signal": ("kind",),
     "rings:time": ("epoch_utc", "start_s", "clock"),
     "rings:receiver": ("model", "input_rate_hz", "decimation", "output_bits"),
     "rings:nco": ("model", "convention"),
