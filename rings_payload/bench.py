@@ -3,9 +3,9 @@
 ``firmware_msps``: the bit-exact receiver of the default scenario (ADC, every tone channel's
 NCO x mixer, CIC, FIR and requantiser; the production (fused) path) over ``n`` ADC samples
 of a pre-generated input, single thread.  The bound: numpy's generation of the same number
-of complex64 Gaussian samples (``Generator.standard_normal(2 n, dtype=float32)``), the cost
-of merely producing the noise the emulator feeds the ADC.  Each is the best of ``repeat``
-timings after a warm-up (numba compiled, caches warm).
+of complex64 Gaussian samples (``Generator.standard_normal(2 n, dtype=float32)``, in chunks
+of 2^20 into one buffer), the cost of merely producing the noise the emulator feeds the ADC.
+Each is the best of ``repeat`` timings after a warm-up (numba compiled, caches warm).
 """
 
 from __future__ import annotations
@@ -25,6 +25,20 @@ def _best(fn, repeat: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t)
     return best
+
+
+def _rng_bound(n: int):
+    """numpy's complex64 Gaussian generation of ``n`` samples, the tightest way: chunks of
+    2^20 into one reused buffer (no large allocation or page faults to pay for)."""
+    buf = np.empty(2 * min(n, 1 << 20), dtype=np.float32)
+
+    def run():
+        g = np.random.default_rng(1)
+        for i in range(0, n, 1 << 20):
+            k = min(1 << 20, n - i)
+            g.standard_normal(2 * k, dtype=np.float32, out=buf[: 2 * k])
+
+    return run
 
 
 def _best_pair(fn, bound, repeat: int) -> tuple[float, float]:
@@ -58,15 +72,14 @@ def firmware_bench(n: int = 1 << 22, repeat: int = 3) -> dict:
         for i in range(0, n, block):
             rx.process(x[i: i + block])
 
-    def run_rng():
-        np.random.default_rng(1).standard_normal(2 * n, dtype=np.float32).view(np.complex64)
-
+    run_rng = _rng_bound(n)
     StationReceiver(cfg, 1.0, scheds, [1 << 16] * len(scheds)).process(x[:block])  # compile
     t_fw, t_rng = _best_pair(run_fw, run_rng, repeat)
     return {"samples": n, "channels": len(scheds), "adc_rate_hz": fs,
             "firmware_msps": n / t_fw / 1e6, "rng_msps": n / t_rng / 1e6,
             "firmware_ratio_to_rng": t_rng / t_fw,
-            "bound": "numpy Generator.standard_normal complex64, same sample count, same run"}
+            "bound": "numpy Generator.standard_normal complex64, same sample count (chunks of "
+                     "2^20 into a reused buffer), same run"}
 
 
 def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
@@ -90,10 +103,7 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
     n_adc = int(round(duration_s * sc.receiver["channel_rate_hz"])) * cfg.decimation
     n_total = n_adc * len(sc.stations)
 
-    def run_rng():
-        np.random.default_rng(1).standard_normal(2 * n_total, dtype=np.float32).view(
-            np.complex64)
-
+    run_rng = _rng_bound(n_total)
     with tempfile.TemporaryDirectory() as d:
         generate(sc, f"{d}/warm")  # compile and warm the caches
         runs = []
@@ -110,7 +120,7 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
             "rng_msps_same_count": n_total / t_rng / 1e6, "emulator_ratio_to_rng": t_rng / t_gen,
             "tone_samples": n_rec, "tone_msps": n_rec / t_cor / 1e6,
             "bound": "numpy Generator.standard_normal complex64 of the emulator's ADC sample "
-                     "count, same run"}
+                     "count (chunks of 2^20 into a reused buffer), same run"}
 
 
 def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
