@@ -164,8 +164,8 @@ def generate(scenario_file, out, seed, force, quiet):
 
 
 # ----------------------------------------------------------------------------- correlate
-def _correlate(inputs, truth, out, force, plot=True):
-    from .correlator.pipeline import correlate
+def _correlate(inputs, truth, out, force, plot=True, quiet=True):
+    from .correlator.pipeline import correlate, work_samples
     from .correlator.products import jsonable, plot_residuals, write_product
     from .truth import Truth
 
@@ -175,7 +175,9 @@ def _correlate(inputs, truth, out, force, plot=True):
         if p.exists() and not force:
             raise OutputExistsError(f"{p}: already exists; pass --force to overwrite it")
     tr = Truth.load(truth) if truth is not None else None
-    res = correlate(inputs)
+    quiet = quiet or not sys.stderr.isatty()
+    with _progress(1 if quiet else work_samples(inputs), "correlating", quiet) as bar:
+        res = correlate(inputs, progress=bar.update)
     summary = jsonable(res.summary(tr))
     write_product(out, res, summary, force=force)
     if plot:
@@ -238,18 +240,22 @@ def _fmt_summary(s: dict) -> str:
               help="fx: dask scheduler address for the accumulation periods")
 @click.option("--workers", type=click.IntRange(0, 256), default=0, show_default=True,
               help="fx: local Dask workers (0: serial)")
+@click.option("--quiet", is_flag=True, help="no progress bar")
 def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len, scheduler,
-                  workers):
+                  workers, quiet):
     """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle."""
     if mode == "fx":
         from .atomic import refuse_existing
-        from .correlator.fx import fx_correlate
+        from .correlator.fx import fx_correlate, work_samples
         from .correlator.products import jsonable
         from .truth import Truth
 
         refuse_existing([out], force)
-        res = fx_correlate(list(inputs), tone=tone, ap_s=ap_s, fft_len=int(fft_len),
-                           scheduler=scheduler, workers=workers)
+        quiet = quiet or as_json or not sys.stderr.isatty()
+        total = 1 if quiet else work_samples(list(inputs), ap_s, int(fft_len))
+        with _progress(total, "FX correlating", quiet) as bar:
+            res = fx_correlate(list(inputs), tone=tone, ap_s=ap_s, fft_len=int(fft_len),
+                               scheduler=scheduler, workers=workers, progress=bar.update)
         summary = res.summary(Truth.load(truth) if truth else None)
         res.write(out, force)
         if as_json:
@@ -265,7 +271,7 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
                        f"{err}")
             click.echo(f"wrote {out} (visibilities)")
         return
-    _, summary = _correlate(list(inputs), truth, out, force)
+    _, summary = _correlate(list(inputs), truth, out, force, quiet=quiet or as_json)
     if as_json:
         click.echo(json.dumps(summary))
     else:

@@ -55,7 +55,7 @@ from numba import njit
 from scipy import fft as sfft
 
 from ..errors import RecordingError
-from .pipeline import _setup
+from .pipeline import _setup, gather
 from .rotation import anchor_cycles, rotate_into
 from .tonephase import file_at, global_at
 
@@ -212,6 +212,14 @@ def _pick(rs, tone):
                          + ", ".join(names))
 
 
+def work_samples(inputs, ap_s: float = 0.05, fft_len: int = 1024) -> int:
+    """The station-1 samples :func:`fx_correlate` goes through (its progress total)."""
+    rs = gather(inputs)
+    r1 = rs.recs[(0, 0)]
+    n, S = _lengths(r1.sample_rate_hz, ap_s, fft_len)
+    return -(-(r1.n_samples // n) // S) * S * n
+
+
 def _lengths(fs: float, ap_s: float, fft_len: int) -> tuple[int, int]:
     """``(N, S)``: the FFT length and the segments per AP (at least 1)."""
     return fft_len, max(1, int(round(ap_s * fs / fft_len)))
@@ -260,10 +268,12 @@ def ap_task(task: dict) -> tuple[np.ndarray, np.ndarray]:
 def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: int = 1024,
                  clock_window_s: float | None = None, clock_order: int = 1,
                  scheduler: str | None = None, workers: int = 0,
-                 aps_per_task: int = 64) -> FxResult:
+                 aps_per_task: int = 64, progress=None) -> FxResult:
     """FX-correlate one channel in FFT segments of ``fft_len`` samples averaged over
     accumulation periods of ``ap_s``; with ``workers > 0`` or a ``scheduler`` the APs are
-    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial)."""
+    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial).  ``progress``:
+    a callable told of the station-1 samples correlated (serially: after every chunk; on
+    Dask: when the results are in)."""
     if fft_len < 16 or fft_len & (fft_len - 1):
         raise ValueError(f"fft_len = {fft_len}; accepted: a power of two, at least 16")
     from ..parallel import map_tasks
@@ -284,8 +294,14 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     if scheduler or workers > 0:
         parts = map_tasks(ap_task, [dict(base, aps=c) for c in chunks], scheduler=scheduler,
                           workers=workers)
+        if progress:
+            progress(len(aps) * S * n)
     else:  # the same chunks, the set-up shared
-        parts = [ap_task(dict(base, aps=c, setup=su)) for c in chunks]
+        parts = []
+        for c in chunks:
+            parts.append(ap_task(dict(base, aps=c, setup=su)))
+            if progress:
+                progress(len(c) * S * n)
     V = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, n), complex)
     times = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
     if V.shape[0] < 4:

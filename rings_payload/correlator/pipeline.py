@@ -347,7 +347,8 @@ def _epochs(gm: GroundModel, centre: float) -> tuple[float, float]:
 
 
 def _estimate(su: _Setup, centre: float, seg_s: float,
-              sample_spans: list[tuple[int, int]] | None = None) -> CorrelationResult:
+              sample_spans: list[tuple[int, int]] | None = None,
+              progress=None) -> CorrelationResult:
     rs, gm = su.rs, su.gm
     t1, t2 = _epochs(gm, centre)
     for (t0, t_end), t in zip(su.spans_s, (t1, t2), strict=True):
@@ -360,7 +361,8 @@ def _estimate(su: _Setup, centre: float, seg_s: float,
     for (j, k), rec in rs.recs.items():
         phases[(j, k)] = estimate_tone_phase(rec, gm.delay[j], t1 if j == 0 else t2, seg_s,
                                              su.clocks[j],
-                                             sample_spans[j] if sample_spans else None)
+                                             sample_spans[j] if sample_spans else None,
+                                             progress)
     nt = len(rs.freqs_hz)
     dphi = np.array([float(wrap(phases[(0, k)].phase_rad - phases[(1, k)].phase_rad))
                      for k in range(nt)])
@@ -390,13 +392,21 @@ def _estimate(su: _Setup, centre: float, seg_s: float,
 
 
 def correlate(inputs: list[str | Path], seg_s: float = 0.1,
-              clock_window_s: float | None = None, clock_order: int = 1) -> CorrelationResult:
+              clock_window_s: float | None = None, clock_order: int = 1,
+              progress=None) -> CorrelationResult:
     """Correlate one session.  ``clock_window_s``: the GNSS correction interval (None: the
     one that minimises the predicted residual for the declared clock, see
-    :func:`~rings_payload.clocks.gnss.best_window_s`)."""
+    :func:`~rings_payload.clocks.gnss.best_window_s`).  ``progress``: a callable told of
+    the samples read (:func:`work_samples` of them in all)."""
     su = _setup(inputs, clock_window_s, clock_order, carriers_only=True)
     centre = 0.5 * (max(s[0] for s in su.spans_s) + min(s[1] for s in su.spans_s))
-    return _estimate(su, centre, seg_s)
+    return _estimate(su, centre, seg_s, progress=progress)
+
+
+def work_samples(inputs: list[str | Path]) -> int:
+    """The samples :func:`correlate` reads: two passes over every carrier channel."""
+    rs = gather(inputs, carriers_only=True)
+    return 2 * sum(r.n_samples for r in rs.recs.values())
 
 
 def correlate_series(inputs: list[str | Path], slice_s: float, seg_s: float | None = None,

@@ -123,7 +123,8 @@ def sample_times(rec: Recording, start: int, count: int) -> np.ndarray:
 
 
 def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
-          f: float, w0: float, t_ev: float, seg_len: int, span: tuple[int, int]):
+          f: float, w0: float, t_ev: float, seg_len: int, span: tuple[int, int],
+          progress=None):
     """Segment sums over file samples ``span``.  Segments are cut on the *global* index
     (``floor((g - g0) / seg_len)``, ``g0`` the span's first), so segments of different
     channels cover the same times, and samples the payload lost simply do not contribute:
@@ -153,6 +154,8 @@ def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
         g = global_index(rec, start + m0, cnt)
         t = float(rec.glob["rings:time"]["start_s"]) + g / rec.sample_rate_hz
         _accumulate(z, (g - g0) // seg_len, t, sums, power, counts, tsum)
+        if progress:
+            progress(cnt)
     keep = counts > 0
     index = np.nonzero(keep)[0]
     counts = counts[keep]
@@ -163,9 +166,10 @@ def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
 
 def estimate_tone_phase(rec: Recording, delay: DelayPolynomial, t_ev_s: float,
                         seg_s: float = 0.1, clock: ClockEstimate | None = None,
-                        span: tuple[int, int] | None = None) -> TonePhase:
+                        span: tuple[int, int] | None = None, progress=None) -> TonePhase:
     """Residual phase at true time ``t_ev_s``; ``clock`` is the station's clock estimate
-    (None: a perfect clock); ``span`` = (first, stop) sample indices (default: all)."""
+    (None: a perfect clock); ``span`` = (first, stop) sample indices (default: all);
+    ``progress(n)`` is told of every ``n`` samples read (two passes over the span)."""
     clock = clock or ClockEstimate.zero()
     span = span or (0, rec.n_samples)
     f = float(rec.glob["rings:sky_freq_hz"])
@@ -177,7 +181,7 @@ def estimate_tone_phase(rec: Recording, delay: DelayPolynomial, t_ev_s: float,
     fs = rec.sample_rate_hz
     seg_len = max(1, int(round(seg_s * fs)))
     sums, _, counts, t_seg, index, _ = _pass(rec, nco, delay, clock, f, 0.0, t_ev_s, seg_len,
-                                             span)
+                                             span, progress)
     if counts.size < MIN_SEGMENTS or counts.sum() < 2 * counts.size:
         raise RecordingError(f"{rec.meta_path}: too little valid data to estimate a tone "
                              f"phase: {int(counts.sum())} samples in {counts.size} segments; "
@@ -194,7 +198,7 @@ def estimate_tone_phase(rec: Recording, delay: DelayPolynomial, t_ev_s: float,
     f_seg = seg_len / fs
     w0 = 2 * np.pi * (((kk + delta) / nfft + 0.5) % 1.0 - 0.5) / f_seg
     sums, power, counts, t_seg, index, span_samples = _pass(rec, nco, delay, clock, f, w0,
-                                                            t_ev_s, seg_len, span)
+                                                            t_ev_s, seg_len, span, progress)
     snr = segment_snr(sums, power, counts)
     # coloured output noise: the phase sees the white-equivalent (DC) noise level, r[0]/kappa
     kappa = float(rec.glob["rings:receiver"].get("noise_variance_ratio", 1.0))
