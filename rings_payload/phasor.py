@@ -119,7 +119,9 @@ def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
     q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
     w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
     m = lb // 4
-    if alpha == 0.0:  # a linear phase: one step for all chains, one product fewer
+    if alpha == 0.0:  # a linear phase: one step for all chains, one product fewer (the
+        # loop is written out again rather than multiplying by rr = 1: that product is the
+        # saving, ~35 % of the rotation)
         for j in range(m):
             i = 2 * (xs + 4 * j)
             o = s + 4 * j
