@@ -42,18 +42,13 @@ def main() -> None:
 
 
 def fx_speedup(duration_s: float) -> dict:
+    from rings_payload.bench import fx_scenario
     from rings_payload.correlator.fx import fx_correlate
     from rings_payload.session import generate
 
-    tones = [{"name": "tlm", "freq_hz": 32e9, "modulation": "pm-bpsk", "mod_index_rad": 1.2,
-              "symbol_rate_hz": 19876.5}, {"name": "t100k", "freq_hz": 32.0001e9}]
-    sc = scenario.default().replace(
-        session={"duration_s": duration_s}, tones=tones,
-        receiver={"model": "fast", "channel_rate_hz": 1e5, "decimation": 4,
-                  "frame_samples": 1000})
     out, ref = {"duration_s": duration_s}, None
     with tempfile.TemporaryDirectory() as d:
-        run = generate(sc, d)
+        run = generate(fx_scenario(duration_s), d)
         fx_correlate([run["collection"]])  # compile, verify the files
         for workers in (0, 1, 2):
             t0 = time.perf_counter()

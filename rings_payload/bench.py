@@ -123,6 +123,17 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
                      "count (chunks of 2^20 into a reused buffer), same run"}
 
 
+def fx_scenario(duration_s: float):
+    """The FX benchmarks' session: the default scenario with ~20 ksym/s telemetry on a
+    32 GHz carrier and a 100 kHz channel (fast receiver)."""
+    tones = [{"name": "tlm", "freq_hz": 32e9, "modulation": "pm-bpsk", "mod_index_rad": 1.2,
+              "symbol_rate_hz": 19876.5}, {"name": "t100k", "freq_hz": 32.0001e9}]
+    return scenario_mod.default().replace(
+        session={"duration_s": duration_s}, tones=tones,
+        receiver={"model": "fast", "channel_rate_hz": 1e5, "decimation": 4,
+                  "frame_samples": 1000})
+
+
 def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
     """FX correlation (:func:`rings_payload.correlator.fx.fx_correlate`, default FFT length
     and AP) of the two stations' telemetry channel (100 kHz, fast receiver), in samples per
@@ -138,14 +149,8 @@ def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
     from .recording.sigmf_io import open_recording, verify_sha512
     from .session import generate
 
-    tones = [{"name": "tlm", "freq_hz": 32e9, "modulation": "pm-bpsk", "mod_index_rad": 1.2,
-              "symbol_rate_hz": 19876.5}, {"name": "t100k", "freq_hz": 32.0001e9}]
-    sc = scenario_mod.default().replace(
-        session={"duration_s": duration_s}, tones=tones,
-        receiver={"model": "fast", "channel_rate_hz": 1e5, "decimation": 4,
-                  "frame_samples": 1000})
     with tempfile.TemporaryDirectory() as d:
-        run = generate(sc, d)
+        run = generate(fx_scenario(duration_s), d)
         res = fx_correlate([run["collection"]])  # warm; verifies the files once
         recs = [open_recording(m, verify_hash=False) for m in run["recordings"]
                 if m.name.endswith("_tlm.sigmf-meta")]
