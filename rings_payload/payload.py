@@ -66,7 +66,7 @@ def telemetry(scn, k: int) -> dict:
 
 def sky_components(scn, k: int, delay, amplitude: float,
                    phase_rad: float) -> tuple[list[SkyTone], list[float]]:
-    """What station ``j`` (through its ``delay``) receives of tone ``k``, as
+    """What a station (through its light-time model ``delay``) receives of tone ``k``, as
     :class:`~rings_payload.signal.sky.SkyTone` components and their offsets from the tone's
     frequency (Hz).  A carrier (plain or with telemetry) is one component.  A noise source
     (``modulation = "noise"``, quasar-like) is ``noise_lines`` lines of equal power at
