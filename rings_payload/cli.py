@@ -250,7 +250,8 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
         from .correlator.products import jsonable
         from .truth import Truth
 
-        refuse_existing([out], force)
+        png = Path(out).with_suffix(".png")
+        refuse_existing([out, png], force)
         quiet = quiet or as_json or not sys.stderr.isatty()
         total = 1 if quiet else work_samples(list(inputs), ap_s, int(fft_len))
         with _progress(total, "FX correlating", quiet) as bar:
@@ -258,6 +259,7 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
                                scheduler=scheduler, workers=workers, progress=bar.update)
         summary = res.summary(Truth.load(truth) if truth else None)
         res.write(out, force)
+        res.plot(png, force)
         if as_json:
             click.echo(json.dumps(jsonable(summary)))
         else:
@@ -269,7 +271,7 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
                        f"{summary['residual_rate_hz']:+.4f} Hz, {summary['n_ap']} APs of "
                        f"{summary['ap_s'] * 1e3:.2f} ms, fringe SNR {summary['fringe_snr']:.1f})"
                        f"{err}")
-            click.echo(f"wrote {out} (visibilities)")
+            click.echo(f"wrote {out} (visibilities) and {png}")
         return
     _, summary = _correlate(list(inputs), truth, out, force, quiet=quiet or as_json)
     if as_json:

@@ -73,6 +73,7 @@ def test_fx_cli_writes_the_visibilities(tmp_path):
         v = f["fx/visibilities"][()]
         assert v.shape == (s["n_ap"], s["fft_len"]) and np.iscomplexobj(v)
         assert f["fx/freqs_hz"].shape == (s["fft_len"],)
+    assert out.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = CliRunner().invoke(main, ["correlate", str(run["collection"]), "--mode", "fx",
                                   "--out", str(out)])
     assert r.exit_code == 2 and "--force" in r.output

@@ -183,6 +183,50 @@ class FxResult:
             d["delay_error_s"] = self.delay_s - d["delay_true_s"]
         return d
 
+    def plot(self, path: Path, force: bool = False) -> Path:
+        """The fringe as a picture: the rate-stopped, delay-removed mean cross spectrum
+        (amplitude and phase against frequency: a flat phase is a fitted delay), the lag
+        function about its peak, and the AP phases against time."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from ..plots import save_png
+
+        V, t, n = self.vis_fft_order, self.ap_t1_s, self.fft_len
+        fs = n * self.segments_per_ap / self.ap_s
+        f = sfft.fftfreq(n, 1.0 / fs)
+        w = np.exp(-2j * np.pi * self.residual_rate_hz * (t - t.mean()))
+        e = np.exp(-2j * np.pi * f * self.residual_delay_s)
+        vm = (w @ V) / V.shape[0] * e
+        order = np.argsort(f)
+        P = np.zeros(UPSAMPLE * n, dtype=complex)  # the lag function, as in _lag_peak
+        P[: n // 2], P[-(n - n // 2):] = vm[: n // 2], vm[n // 2:]
+        lag = sfft.fftshift(np.abs(sfft.ifft(P)))
+        lag_s = (np.arange(lag.size) - lag.size // 2) / (UPSAMPLE * fs)
+        near = np.abs(lag_s) <= 8 / fs
+        fig, ax = plt.subplots(3, 1, figsize=(8, 8))
+        ax[0].plot(f[order] / 1e3, np.abs(vm[order]), lw=0.8)
+        ax[0].set_yscale("log")
+        ax[0].set_ylabel("|V| (rate stopped)")
+        a2 = ax[0].twinx()
+        a2.plot(f[order] / 1e3, np.angle(vm[order]), ".", ms=1.5, color="C1")
+        a2.set_ylabel("phase [rad], delay removed")
+        ax[0].set_xlabel("frequency from the channel centre [kHz]")
+        ax[1].plot(-lag_s[near] * 1e6, lag[near], lw=0.8)
+        ax[1].set_xlabel("lag from the fitted residual delay [us]")
+        ax[1].set_ylabel("|lag function|")
+        ax[2].plot(t - t[0], np.angle((V @ e) * w), ".", ms=2)
+        ax[2].set_xlabel("AP centre from the first [s]")
+        ax[2].set_ylabel("AP phase [rad]")
+        for a in ax:
+            a.grid(alpha=0.3)
+        fig.suptitle(f"FX {self.tone}: delay {self.delay_s:.12f} s +/- {self.sigma_s:.2e} s, "
+                     f"residual {self.residual_delay_s:+.3e} s, rate "
+                     f"{self.residual_rate_hz:+.4f} Hz, SNR {self.snr:.1f}", fontsize=9)
+        return save_png(fig, path, force)
+
     def write(self, path: Path, force: bool = False) -> Path:
         import json
 
