@@ -12,7 +12,7 @@ clock estimate):
        z_j(T) = x_j(T) exp(+2 pi j [psi_j(T) + f (dtau_j(t_hat) + x_hat_j(T))])
 
    leaving each station's signal at baseband with only the residual (true minus a-priori)
-   delay in it.  The phase is evaluated exactly at 6 anchors per 512 samples and run as a
+   delay in it.  The phase is evaluated exactly at 6 anchors per 1024 samples and run as a
    quadratic phasor recursion between them (:mod:`rings_payload.phasor`; blocks across a
    kink of the NCO model or a clock jump are rotated sample by sample): agreement with the
    per-sample rotation to :data:`~rings_payload.correlator.rotation.ROT_TOL_CYCLES`, tested

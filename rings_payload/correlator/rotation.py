@@ -27,7 +27,7 @@ from ..phasor import anchor_offsets, chains_mul, fit_block
 from ..receiver import nco_from_meta
 from .tonephase import global_at, sample_times
 
-ROT_BLOCK = 512  # samples between exact anchors of the fringe rotation
+ROT_BLOCK = 1024  # samples between exact anchors of the fringe rotation
 ROT_TOL_CYCLES = 1e-8  # largest quadratic-vs-exact phase difference at the check anchors
 
 
