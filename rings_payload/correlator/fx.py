@@ -55,6 +55,7 @@ from numba import njit
 from scipy import fft as sfft
 
 from ..errors import RecordingError
+from ..receiver import nco_from_meta
 from .pipeline import _setup, gather
 from .rotation import anchor_cycles, rotate_into
 from .tonephase import file_at, global_at
@@ -278,8 +279,13 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
     ok, i1, i2, delta, t1c = _segment_plan(su, r1, r2, n, segs)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
     V = np.zeros((aps.size, n), dtype=np.complex128)
-    c1 = anchor_cycles(r1, gm.delay[0], su.clocks[0], i1, n)
-    c2 = anchor_cycles(r2, gm.delay[1], su.clocks[1], i2, n)
+    if i1.size == 0:
+        return np.zeros((0, n), dtype=complex), np.zeros(0)
+    nco1, nco2 = (nco_from_meta(r.glob["rings:nco"]) for r in (r1, r2))
+    c1 = anchor_cycles(r1, gm.delay[0], su.clocks[0], i1, n, nco=nco1)
+    c2 = anchor_cycles(r2, gm.delay[1], su.clocks[1], i2, n, nco=nco2)
+    raw1 = (r1.read(int(i1.min()), int(i1.max()) + n - int(i1.min())), int(i1.min()))
+    raw2 = (r2.read(int(i2.min()), int(i2.max()) + n - int(i2.min())), int(i2.min()))
     # batches of ~32k samples per station: rotation, FFT and cross spectrum in cache
     B = max(1, BATCH_SAMPLES // n)
     buf1 = np.empty((min(B, i1.size), n), dtype=np.complex128)
@@ -288,8 +294,8 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
         sl = slice(b0, min(b0 + B, i1.size))
         k = sl.stop - b0
         z1, z2 = buf1[:k], buf2[:k]
-        rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1)
-        rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2)
+        rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1, nco=nco1, raw=raw1)
+        rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2, nco=nco2, raw=raw2)
         Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
         _cross_acc(Z1, Z2, delta[sl], ap[sl], V)
