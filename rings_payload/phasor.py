@@ -29,6 +29,15 @@ from numba import njit
 OFFSETS = np.array([0.0, 1.0, 0.25, 0.5, 0.75, 1.0])  # index 1: one sample; others: x L
 
 
+def check_tolerance(base_cycles: float, rate_hz: float, t_max_s: float) -> float:
+    """The check tolerance: ``base_cycles``, or the exact evaluation's own precision where
+    that is coarser.  A phase that turns at ``rate_hz`` evaluated at a float64 time near
+    ``t_max_s`` moves by ``rate_hz ulp(t)`` per rounding of the time (a 280 kHz Doppler at
+    600 s: 3e-8 cycles, and the per-sample reference carries it too); four roundings are
+    allowed for."""
+    return max(base_cycles, 4.0 * abs(rate_hz) * float(np.spacing(abs(t_max_s) + 1.0)))
+
+
 def anchor_offsets(count: int, block: int) -> np.ndarray:
     """Sample offsets ``(n_blocks, 6)`` of the anchors of ``count`` samples cut in blocks of
     ``block`` (the last one shorter)."""

@@ -111,7 +111,9 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
         want = np.stack([fx.residual(rec, su.gm.delay[j], su.clocks[j], int(s), n)
                          for s in starts])
         x = np.abs(np.stack([rec.samples(int(s), n) for s in starts]))
-        assert np.all(np.abs(got - want) <= 2 * np.pi * fx.ROT_TOL_CYCLES * x + 1e-9)
+        tol = fx.tolerance(rec, su.gm.delay[j])
+        assert tol == fx.ROT_TOL_CYCLES  # a short recording: the base tolerance
+        assert np.all(np.abs(got - want) <= 2 * np.pi * tol * x + 1e-9)
         if su.clocks[j].jump_kind:  # a block across the jump was rotated exactly
             assert np.any(np.all((np.abs(got - want) == 0).reshape(-1, fx.ROT_BLOCK), axis=1))
 

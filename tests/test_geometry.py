@@ -230,3 +230,25 @@ def test_theta_far_field_limit_and_inversion(pair):
     sol = solve_theta(pair[0], pair[1], near, 60.0, wf.delay_s[0] + 1e-9)
     assert sol.theta_rad - th == pytest.approx(
         -C_M_PER_S * 1e-9 / (b * np.sin(th)), rel=1e-4)
+
+
+def test_delay_rate_bound_and_the_check_tolerance_it_sets():
+    """DelayPolynomial.max_rate bounds |d dtau/dt| (Markov's inequality on each interval's
+    series) without being loose by more than the m^2 weights allow; the anchored-phase
+    check tolerance is the base value early in a session and follows the time's float64
+    spacing times the rate late in a long one (the exact evaluation's own precision)."""
+    from conftest import short
+
+    from rings_payload.phasor import check_tolerance
+    from rings_payload.session import build
+
+    m = build(short())
+    d = m.delay_true[0]
+    t = np.linspace(d.t_lo_s, d.t_hi_s - 1e-6, 20001)
+    rate = np.abs(d(t, deriv=1)).max()
+    assert rate <= d.max_rate <= 50 * rate
+    f = 32e9
+    assert check_tolerance(1e-8, f * d.max_rate, 10.0) == 1e-8
+    late = check_tolerance(1e-8, f * d.max_rate, 3600.0)
+    assert late == pytest.approx(4 * f * d.max_rate * np.spacing(3601.0))
+    assert late > 1e-8

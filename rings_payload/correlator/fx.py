@@ -318,10 +318,12 @@ def ap_task(task: dict) -> tuple[np.ndarray, np.ndarray]:
 def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: int = 1024,
                  clock_window_s: float | None = None, clock_order: int = 1,
                  scheduler: str | None = None, workers: int = 0,
-                 aps_per_task: int = 64, progress=None) -> FxResult:
+                 aps_per_task: int | None = None, progress=None) -> FxResult:
     """FX-correlate one channel in FFT segments of ``fft_len`` samples averaged over
     accumulation periods of ``ap_s``; with ``workers > 0`` or a ``scheduler`` the APs are
-    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial).  ``progress``:
+    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial; default: 64
+    serially, and on Dask about four tasks per worker, each task paying for opening the
+    recordings and fitting the clocks, but no fewer than 64 APs).  ``progress``:
     a callable told of the station-1 samples correlated (serially: after every chunk; on
     Dask: when the results are in)."""
     if fft_len < 16 or fft_len & (fft_len - 1):
@@ -340,8 +342,11 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     aps = np.arange(-(-(r1.n_samples // n) // S))
     base = {"inputs": inputs, "tone": tone, "ap_s": ap_s, "fft_len": n,
             "clock_window_s": clock_window_s, "clock_order": clock_order}
+    dask = bool(scheduler) or workers > 0
+    if aps_per_task is None:
+        aps_per_task = max(64, -(-len(aps) // (4 * max(workers, 2)))) if dask else 64
     chunks = [aps[i: i + aps_per_task] for i in range(0, len(aps), aps_per_task)]
-    if scheduler or workers > 0:
+    if dask:
         parts = map_tasks(ap_task, [dict(base, aps=c) for c in chunks], scheduler=scheduler,
                           workers=workers)
         if progress:

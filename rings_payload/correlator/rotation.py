@@ -11,8 +11,9 @@ the logged NCO phase ``psi`` and the a-priori delay ``dtau`` at the sky frequenc
 rate; 0 for FX).  :func:`residual` evaluates it at every sample (the reference);
 :func:`rotate_into` at 6 anchors per :data:`ROT_BLOCK` samples, by phasor recursion between
 (:mod:`rings_payload.phasor`), and sample by sample where a block fails the check (a kink of
-the NCO model, a clock jump, a capture boundary); agreement to :data:`ROT_TOL_CYCLES`,
-tested (tests/test_fx.py, tests/test_correlator.py).
+the NCO model, a clock jump, a capture boundary); agreement to :data:`ROT_TOL_CYCLES` (or
+the exact phase's own precision late in long recordings, :func:`tolerance`), tested
+(tests/test_fx.py, tests/test_correlator.py).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry.delaypoly import cycles_at
-from ..phasor import anchor_offsets, chains_mul, fit_block
+from ..phasor import anchor_offsets, chains_mul, check_tolerance, fit_block
 from ..receiver import nco_from_meta
 from .tonephase import global_at, sample_times
 
@@ -59,6 +60,17 @@ def _rotate_rows(raw, starts, n, L, c_anch, tol, out, bad):
                 chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
             else:
                 bad[a, b] = True
+
+
+def tolerance(rec, delay) -> float:
+    """The anchors' check tolerance for a recording: :data:`ROT_TOL_CYCLES`, or the
+    precision of the exact phase at its last sample's time where that is coarser
+    (:func:`rings_payload.phasor.check_tolerance`; the rotation turns at up to ``f`` times
+    the a-priori delay rate)."""
+    t_end = float(rec.glob["rings:time"]["start_s"]) + (
+        float(global_at(rec, [rec.n_samples - 1])[0]) + 1.0) / rec.sample_rate_hz
+    return check_tolerance(ROT_TOL_CYCLES, float(rec.glob["rings:sky_freq_hz"]) * delay.max_rate,
+                           t_end)
 
 
 def residual(rec, delay, clock, start: int, count: int, w0: float = 0.0,
@@ -110,7 +122,7 @@ def rotate_into(rec, delay, clock, file_starts, n: int, c_anch: np.ndarray, out:
         raw = rec.read(s0, int(file_starts.max()) + n - s0)
     else:
         raw, s0 = raw
-    _rotate_rows(raw, file_starts - s0, n, ROT_BLOCK, c_anch, ROT_TOL_CYCLES, out, bad)
+    _rotate_rows(raw, file_starts - s0, n, ROT_BLOCK, c_anch, tolerance(rec, delay), out, bad)
     for a, b in zip(*np.nonzero(bad), strict=True):
         s = int(b) * ROT_BLOCK
         lb = min(ROT_BLOCK, n - s)

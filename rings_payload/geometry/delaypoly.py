@@ -17,6 +17,7 @@ anchored sky synthesis and the per-sample evaluation differ by up to 3.6e-9 cycl
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -33,6 +34,13 @@ class DelayPolynomial:
         self.h_s = float(h_s)
         self.tau0_s = np.ascontiguousarray(tau0_s, dtype=float)
         self.coef = np.ascontiguousarray(coef, dtype=float)
+
+    @functools.cached_property
+    def max_rate(self) -> float:
+        """A bound on ``|d dtau / dt|`` over the model: ``(2/h) max_i sum_m m^2 |coef[i, m]|``
+        (Markov: ``|T_m'(x)| <= m^2`` on ``[-1, 1]``)."""
+        m2 = np.arange(self.coef.shape[1], dtype=float) ** 2
+        return float(2.0 / self.h_s * np.max(np.abs(self.coef) @ m2)) if self.coef.size else 0.0
 
     @property
     def t_hi_s(self) -> float:

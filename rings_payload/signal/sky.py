@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit, uint64
 
 from ..geometry.delaypoly import DelayPolynomial, series_at
-from ..phasor import OFFSETS, anchor_offsets, chains_add, fit_block
+from ..phasor import OFFSETS, anchor_offsets, chains_add, check_tolerance, fit_block
 from ..splitphase import frac_product
 
 
@@ -112,7 +112,8 @@ ANCHOR_SAMPLES = 512  # block of the anchored synthesis (rings_payload.phasor)
 # cycles, for a block to be synthesised by recursion; blocks beyond it (a clock time or
 # frequency jump inside them) are evaluated sample by sample with _sky_multi.  Smooth
 # delays and clocks stay ~1e-9 cycles off (the float64 limit of f * dtau, see
-# geometry.delaypoly), far below a tone's thermal phase noise.
+# geometry.delaypoly), far below a tone's thermal phase noise.  Late in long sessions the
+# time's own rounding sets a coarser floor (phasor.check_tolerance).
 PHASE_TOL_CYCLES = 1e-8
 
 
@@ -233,9 +234,11 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
     lo_anch = np.zeros(offs.size) if lo is None else np.ascontiguousarray(lo(T_anch),
                                                                           dtype=float)
     bad = np.zeros(nb, dtype=np.bool_)
+    tol = check_tolerance(PHASE_TOL_CYCLES, float(np.max(np.abs(f))) * d.max_rate,
+                          float(np.max(np.abs(T_anch))))
     _sky_anchored(count, float(t_ref_s), float(sample_rate_hz), int(n0), x, lo_anch, f,
                   tones[0].y, phi, amp, d.t_lo_s, d.h_s, d.tau0_s, d.coef, if_c0, if_step,
-                  *mod, L, PHASE_TOL_CYCLES, out, bad)
+                  *mod, L, tol, out, bad)
     for b in np.flatnonzero(bad):
         reference(int(b) * L, min(count, (int(b) + 1) * L))
 
