@@ -37,7 +37,9 @@ def client_for(scheduler: str | None, workers: int):
             client.close()
         return
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, host="127.0.0.1")
+                           dashboard_address=":0", host="127.0.0.1")  # any free port:
+    # the scheduler's HTTP server binds one even without a dashboard, 8787 by default, and a
+    # busy 8787 (a user's own Dask dashboard) would otherwise fail the start
     client = Client(cluster)
     try:
         yield client
