@@ -56,6 +56,7 @@ from scipy import fft as sfft
 
 from ..errors import RecordingError
 from ..receiver import nco_from_meta
+from ..recording.sigmf_io import verify_sha512
 from .pipeline import _setup, gather
 from .rotation import anchor_cycles, rotate_into
 from .tonephase import file_at, global_at
@@ -308,8 +309,14 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
 def ap_task(task: dict) -> tuple[np.ndarray, np.ndarray]:
     """Visibilities of the APs ``task['aps']`` (a picklable unit of work: each task opens
     the recordings itself, so long correlations split across Dask workers)."""
-    su = task.get("setup") or _setup(task["inputs"], task["clock_window_s"],
-                                     task["clock_order"])
+    su = task.get("setup")
+    if su is None:  # a worker: check the SHA-512 of the two files it reads, not of all
+        su = _setup(task["inputs"], task["clock_window_s"], task["clock_order"],
+                    verify_hash=False)
+        for j in range(2):
+            r = su.rs.recs[(j, _pick(su.rs, task["tone"]))]
+            if "core:sha512" in r.glob:
+                verify_sha512(r.data_path, r.glob["core:sha512"], r.meta_path)
     k = _pick(su.rs, task["tone"])
     n, S = _lengths(su.rs.recs[(0, k)].sample_rate_hz, task["ap_s"], task["fft_len"])
     return _aps_spectra(su, k, n, S, np.asarray(task["aps"], dtype=np.int64))

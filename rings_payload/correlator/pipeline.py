@@ -58,10 +58,12 @@ def masked_spans(rec: Recording) -> list[list[float]]:
     return out
 
 
-def gather(inputs: list[str | Path], carriers_only: bool = False) -> RecordingSet:
+def gather(inputs: list[str | Path], carriers_only: bool = False,
+           verify_hash: bool = True) -> RecordingSet:
     """Open a collection or explicit ``.sigmf-meta`` files and check they form one session;
     ``carriers_only``: leave out noise-source channels (``rings:signal.kind = "noise"``),
-    which have no tone phase (the tone correlator's choice; FX takes every channel)."""
+    which have no tone phase (the tone correlator's choice; FX takes every channel);
+    ``verify_hash=False``: the data files' SHA-512 is left to the caller."""
     metas: list[Path] = []
     for p in inputs:
         p = Path(p)
@@ -73,7 +75,7 @@ def gather(inputs: list[str | Path], carriers_only: bool = False) -> RecordingSe
             metas.append(p)
     if not metas:
         raise RecordingError("no recordings given; pass a .sigmf-collection or .sigmf-meta files")
-    recs = [open_recording(m) for m in metas]
+    recs = [open_recording(m, verify_hash) for m in metas]
     if carriers_only:
         noise = [r for r in recs if (r.glob.get("rings:signal") or {}).get("kind") == "noise"]
         recs = [r for r in recs if r not in noise]
@@ -314,8 +316,9 @@ def _capped(window_s: float, rec: Recording, centre_s: float) -> float:
     return min(window_s, 2.0 * min(centre_s - min(t), max(t) - centre_s) + 1.0)
 
 
-def _setup(inputs, clock_window_s, clock_order, carriers_only: bool = False) -> _Setup:
-    rs = gather(inputs, carriers_only)
+def _setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
+           verify_hash: bool = True) -> _Setup:
+    rs = gather(inputs, carriers_only, verify_hash)
     r0, r1 = rs.recs[(0, 0)], rs.recs[(1, 0)]
     fs = r0.sample_rate_hz
     spans = []
