@@ -253,7 +253,7 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
         png = Path(out).with_suffix(".png")
         refuse_existing([out, png], force)
         quiet = quiet or as_json or not sys.stderr.isatty()
-        total = 1 if quiet else work_samples(list(inputs), ap_s, int(fft_len))
+        total = 1 if quiet else work_samples(list(inputs), tone, ap_s, int(fft_len))
         with _progress(total, "FX correlating", quiet) as bar:
             res = fx_correlate(list(inputs), tone=tone, ap_s=ap_s, fft_len=int(fft_len),
                                scheduler=scheduler, workers=workers, progress=bar.update)

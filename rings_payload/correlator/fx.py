@@ -58,7 +58,7 @@ from ..errors import RecordingError
 from ..receiver import nco_from_meta
 from ..recording.sigmf_io import verify_sha512
 from .pipeline import _setup, gather
-from .rotation import anchor_cycles, rotate_into
+from .rotation import anchor_cycles, rotate_into, tolerance
 from .tonephase import file_at, global_at
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
@@ -258,10 +258,11 @@ def _pick(rs, tone):
                          + ", ".join(names))
 
 
-def work_samples(inputs, ap_s: float = 0.05, fft_len: int = 1024) -> int:
+def work_samples(inputs, tone: str | None = None, ap_s: float = 0.05,
+                 fft_len: int = 1024) -> int:
     """The station-1 samples :func:`fx_correlate` goes through (its progress total)."""
     rs = gather(inputs)
-    r1 = rs.recs[(0, 0)]
+    r1 = rs.recs[(0, _pick(rs, tone))]
     n, S = _lengths(r1.sample_rate_hz, ap_s, fft_len)
     return -(-(r1.n_samples // n) // S) * S * n
 
@@ -278,11 +279,12 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
     r1, r2 = rs.recs[(0, k)], rs.recs[(1, k)]
     segs = (aps[:, None] * S + np.arange(S)[None, :]).ravel()
     ok, i1, i2, delta, t1c = _segment_plan(su, r1, r2, n, segs)
-    ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
-    V = np.zeros((aps.size, n), dtype=np.complex128)
     if i1.size == 0:
         return np.zeros((0, n), dtype=complex), np.zeros(0)
+    ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
+    V = np.zeros((aps.size, n), dtype=np.complex128)
     nco1, nco2 = (nco_from_meta(r.glob["rings:nco"]) for r in (r1, r2))
+    tol1, tol2 = tolerance(r1, gm.delay[0]), tolerance(r2, gm.delay[1])
     c1 = anchor_cycles(r1, gm.delay[0], su.clocks[0], i1, n, nco=nco1)
     c2 = anchor_cycles(r2, gm.delay[1], su.clocks[1], i2, n, nco=nco2)
     raw1 = (r1.read(int(i1.min()), int(i1.max()) + n - int(i1.min())), int(i1.min()))
@@ -293,10 +295,11 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
     buf2 = np.empty_like(buf1)
     for b0 in range(0, i1.size, B):
         sl = slice(b0, min(b0 + B, i1.size))
-        k = sl.stop - b0
-        z1, z2 = buf1[:k], buf2[:k]
-        rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1, nco=nco1, raw=raw1)
-        rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2, nco=nco2, raw=raw2)
+        z1, z2 = buf1[: sl.stop - b0], buf2[: sl.stop - b0]
+        rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1, nco=nco1, raw=raw1,
+                    tol=tol1)
+        rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2, nco=nco2, raw=raw2,
+                    tol=tol2)
         Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
         _cross_acc(Z1, Z2, delta[sl], ap[sl], V)

@@ -108,11 +108,12 @@ def anchor_cycles(rec, delay, clock, file_starts: np.ndarray, n: int, w0: float 
 
 
 def rotate_into(rec, delay, clock, file_starts, n: int, c_anch: np.ndarray, out: np.ndarray,
-                w0: float = 0.0, t_ev: float = 0.0, nco=None, raw=None) -> None:
+                w0: float = 0.0, t_ev: float = 0.0, nco=None, raw=None,
+                tol: float | None = None) -> None:
     """``out[a]`` = the rotated samples of the run ``file_starts[a] .. + n`` (anchors
     ``c_anch`` from :func:`anchor_cycles` with the same ``w0, t_ev``); ``raw = (components,
     s0)``: the file's samples from ``s0`` on, already read (else one read covers the
-    runs, consecutive or nearly)."""
+    runs, consecutive or nearly); ``tol``: :func:`tolerance`, if the caller has it."""
     file_starts = np.asarray(file_starts, dtype=np.int64)
     bad = np.zeros(c_anch.shape[:2], dtype=np.bool_)
     if file_starts.size == 0:
@@ -122,7 +123,8 @@ def rotate_into(rec, delay, clock, file_starts, n: int, c_anch: np.ndarray, out:
         raw = rec.read(s0, int(file_starts.max()) + n - s0)
     else:
         raw, s0 = raw
-    _rotate_rows(raw, file_starts - s0, n, ROT_BLOCK, c_anch, tolerance(rec, delay), out, bad)
+    tol = tolerance(rec, delay) if tol is None else tol
+    _rotate_rows(raw, file_starts - s0, n, ROT_BLOCK, c_anch, tol, out, bad)
     for a, b in zip(*np.nonzero(bad), strict=True):
         s = int(b) * ROT_BLOCK
         lb = min(ROT_BLOCK, n - s)
