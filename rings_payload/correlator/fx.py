@@ -25,15 +25,17 @@ clock estimate):
    ``Z2(f) <- Z2(f) exp(+2 pi j f delta / f_s)`` (``x(n + delta) <-> X(f) e^{+2 pi j f delta}``).
 3. **Cross power spectrum**: ``V(f) = Z1(f) conj(Z2(f))`` averaged over the AP's segments
    (``V_a``, one row per AP, written to HDF5).
-4. **Fringe fit**: the AP-averaged ``V(f)`` has phase ``phi0 + 2 pi f tau_r`` for a residual
-   delay ``tau_r`` (station 2's signal late by ``tau_r`` relative to the model).  Delay and
-   fringe rate are searched together (the peak of the FFT over APs of the lag spectra of
-   ``V``, averaged to at most 256 spectral points); the rate is refined by a line through
-   the AP phases (that rate stopped, that delay removed) and stopped; ``tau_r`` is the peak
-   of the coherent sum ``|sum_f V(f) e^{-2 pi j f tau}|`` (the lag function 16x
-   interpolated, parabolic peak): the matched-filter delay estimator.  Its formal sigma is
-   the scatter of the same estimate over 8 groups of APs divided by sqrt(8).  The lag search
-   spans ``+/-N/(2 f_s)`` and the fringe-rate search ``+/-1/(2 S N / f_s)``.
+4. **Fringe fit** (:func:`_fringe_fit`): the AP-averaged ``V(f)`` has phase ``phi0 + 2 pi f
+   tau_r`` for a residual delay ``tau_r`` (station 2's signal late by ``tau_r`` relative to
+   the model).  Delay and fringe rate are searched together (the peak of the FFT over APs
+   of the lag spectra of ``V``, averaged to at most 256 spectral points); the APs are
+   stopped at that rate and averaged in 8 consecutive groups; the rate is refined by a line
+   through the groups' phases; ``tau_r`` is the peak of the coherent sum ``|sum_f V(f)
+   e^{-2 pi j f tau}|`` of the stopped mean (the lag function 16x interpolated, parabolic
+   peak): the matched-filter delay estimator.  Its formal sigma is the scatter of the same
+   estimate over the 8 groups divided by sqrt(8).  The coarse lag search spans ``+/-128``
+   samples (``+/-N/2`` for ``N < 256``; larger lags alias into it, still giving the rate),
+   the final lag peak ``+/-N/(2 f_s)``, and the fringe-rate search ``+/-1/(2 S N / f_s)``.
 
 The measured differential delay is ``t1c - t2c - tau_r``.  Segments touching lost data are
 skipped, APs with none left too.  Memory: a task holds its APs' segments (``aps_per_task x
@@ -96,12 +98,35 @@ def _cross_acc(Z1, Z2, delta, row, V):
 
 
 @njit(cache=True)
-def _power(V, out):
-    """``out[k] = sum_a |V[a, k]|^2``."""
+def _finish_aps(V, cnt, g, Vc, power):
+    """Per AP row ``a`` of ``V`` (segment sums): the mean (``V[a] /= cnt[a]``, rows with no
+    segment left at 0), its ``g`` adjacent bins summed (``Vc[a, i] = sum_l V[a, g i + l]``,
+    the fringe search's coarse spectrum) and ``power[k] += |V[a, k]|^2``: one pass over the
+    chunk while it is in cache."""
     for a in range(V.shape[0]):
-        for k in range(V.shape[1]):
-            v = V[a, k]
-            out[k] += v.real * v.real + v.imag * v.imag
+        s = 1.0 / cnt[a] if cnt[a] > 0 else 0.0
+        for i in range(Vc.shape[1]):
+            acc = 0j
+            for l in range(g):
+                k = g * i + l
+                v = V[a, k] * s
+                V[a, k] = v
+                acc += v
+                power[k] += v.real * v.real + v.imag * v.imag
+            Vc[a, i] = acc
+
+
+@njit(cache=True)
+def _argmax_abs2(G):
+    """``(row, col)`` of the largest ``|G|^2`` (a complex64 grid, first one on ties)."""
+    best, bi, bj = -1.0, 0, 0
+    for i in range(G.shape[0]):
+        for j in range(G.shape[1]):
+            v = G[i, j]
+            p = v.real * v.real + v.imag * v.imag
+            if p > best:
+                best, bi, bj = p, i, j
+    return bi, bj
 
 
 GROUPS = 8  # AP groups whose estimates' scatter gives the formal sigma
@@ -272,19 +297,27 @@ def _lengths(fs: float, ap_s: float, fft_len: int) -> tuple[int, int]:
     return fft_len, max(1, int(round(ap_s * fs / fft_len)))
 
 
-def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
-    """Visibilities ``(n_valid_ap, n)`` (the mean cross spectrum of each AP's valid
-    segments) and AP centres (the mean of their segment centres) of the APs ``aps``."""
+def _coarse_bins(n: int) -> int:
+    """Adjacent bins summed in the fringe search's coarse spectrum (at most 256 points)."""
+    return max(1, n // 256)
+
+
+def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray,
+                 Vc: np.ndarray, power: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The APs ``aps``: their mean cross spectra into ``V`` (``(aps.size, n)``, zeroed;
+    rows of APs with no valid segment stay 0), their coarse spectra into ``Vc`` and
+    ``sum_a |V_a|^2`` added to ``power``.  Returns the valid segments per AP and the AP
+    centres (the mean of their segment centres; 0 where none).  ``rot``: from
+    :func:`_rotation_setup`."""
     rs, gm = su.rs, su.gm
     r1, r2 = rs.recs[(0, k)], rs.recs[(1, k)]
     segs = (aps[:, None] * S + np.arange(S)[None, :]).ravel()
     ok, i1, i2, delta, t1c = _segment_plan(su, r1, r2, n, segs)
+    cnt = np.zeros(aps.size, dtype=np.int64)
     if i1.size == 0:
-        return np.zeros((0, n), dtype=complex), np.zeros(0)
+        return cnt, np.zeros(aps.size)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
-    V = np.zeros((aps.size, n), dtype=np.complex128)
-    nco1, nco2 = (nco_from_meta(r.glob["rings:nco"]) for r in (r1, r2))
-    tol1, tol2 = tolerance(r1, gm.delay[0]), tolerance(r2, gm.delay[1])
+    (nco1, nco2), (tol1, tol2) = rot
     c1 = anchor_cycles(r1, gm.delay[0], su.clocks[0], i1, n, nco=nco1)
     c2 = anchor_cycles(r2, gm.delay[1], su.clocks[1], i2, n, nco=nco2)
     raw1 = (r1.read(int(i1.min()), int(i1.max()) + n - int(i1.min())), int(i1.min()))
@@ -304,25 +337,83 @@ def _aps_spectra(su, k: int, n: int, S: int, aps: np.ndarray):
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
         _cross_acc(Z1, Z2, delta[sl], ap[sl], V)
     cnt = np.bincount(ap, minlength=aps.size)
-    keep = cnt > 0
     ta = np.bincount(ap, weights=t1c, minlength=aps.size)
-    return V[keep] / cnt[keep, None], ta[keep] / cnt[keep]
+    _finish_aps(V, cnt, _coarse_bins(n), Vc, power)
+    return cnt, ta / np.maximum(cnt, 1)
 
 
-def ap_task(task: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Visibilities of the APs ``task['aps']`` (a picklable unit of work: each task opens
-    the recordings itself, so long correlations split across Dask workers)."""
-    su = task.get("setup")
-    if su is None:  # a worker: check the SHA-512 of the two files it reads, not of all
-        su = _setup(task["inputs"], task["clock_window_s"], task["clock_order"],
-                    verify_hash=False)
-        for j in range(2):
-            r = su.rs.recs[(j, _pick(su.rs, task["tone"]))]
-            if "core:sha512" in r.glob:
-                verify_sha512(r.data_path, r.glob["core:sha512"], r.meta_path)
+def _rotation_setup(su, k: int):
+    """What every chunk shares: the two recordings' parsed NCO models and their fringe
+    rotation tolerances (:func:`.rotation.tolerance`)."""
+    recs = (su.rs.recs[(0, k)], su.rs.recs[(1, k)])
+    return (tuple(nco_from_meta(r.glob["rings:nco"]) for r in recs),
+            tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)))
+
+
+def ap_task(task: dict):
+    """Visibilities of the APs ``task['aps']``: ``(V, cnt, t, Vc, power)`` as
+    :func:`_aps_spectra` fills them (a picklable unit of work: each task opens the
+    recordings itself, so long correlations split across Dask workers)."""
+    su = _setup(task["inputs"], task["clock_window_s"], task["clock_order"], verify_hash=False)
     k = _pick(su.rs, task["tone"])
+    for j in range(2):  # check the SHA-512 of the two files the task reads, not of all
+        r = su.rs.recs[(j, k)]
+        if "core:sha512" in r.glob:
+            verify_sha512(r.data_path, r.glob["core:sha512"], r.meta_path)
     n, S = _lengths(su.rs.recs[(0, k)].sample_rate_hz, task["ap_s"], task["fft_len"])
-    return _aps_spectra(su, k, n, S, np.asarray(task["aps"], dtype=np.int64))
+    aps = np.asarray(task["aps"], dtype=np.int64)
+    V = np.zeros((aps.size, n), dtype=np.complex128)
+    Vc = np.empty((aps.size, n // _coarse_bins(n)), dtype=np.complex128)
+    power = np.zeros(n)
+    cnt, t = _aps_spectra(su, _rotation_setup(su, k), k, n, S, aps, V, Vc, power)
+    return V, cnt, t, Vc, power
+
+
+def _fringe_fit(V: np.ndarray, Vc: np.ndarray, times: np.ndarray, fs: float, dt_ap: float):
+    """``(tau_r, rate_hz, sigma_s, Vm)``: the residual delay and fringe rate of the
+    visibilities ``V`` (``(n_ap, N)``, FFT order; ``Vc`` their coarse spectra, ``times`` the
+    AP centres), the delay's formal sigma and the rate-stopped mean spectrum.
+
+    1. Coarse delay and rate together (DiFX-style fringe search): the lag spectra of ``Vc``
+       (one per AP), Fourier transformed over APs on a grid zero-padded to twice the APs
+       (the rate found is within ``1/(4 T)`` of the peak, ``T`` the span), in single
+       precision (only its peak is used).  ``sum_k V e^{+2 pi j f tau}`` peaks at
+       ``tau = -tau_r``, and the transform over APs of ``V_a ~ e^{+2 pi j nu t_a}`` at
+       ``+nu``.
+    2. The APs in :data:`GROUPS` consecutive groups, each stopped at the coarse rate and
+       averaged (``Vg``, the only full pass over ``V``).  The fine rate: a line through the
+       groups' phases (coarse delay removed; within ``1/(4 T)`` the phase moves less than a
+       quarter turn over the span, so no phase is ambiguous); each group is then turned by
+       the fine rate at its mean time.
+    3. ``tau_r``: the lag peak (:func:`_lag_peak`) of the mean of the stopped groups
+       weighted by their sizes (= the mean over APs); the formal sigma: the scatter of the
+       groups' own lag peaks divided by ``sqrt(G)``."""
+    n_ap, n = V.shape
+    m = 1 << int(math.ceil(math.log2(2 * n_ap)))  # rate grid 2x oversampled
+    grid = np.zeros((Vc.shape[1], m), dtype=np.complex64)  # (lag, AP) -> (lag, rate)
+    grid[:, :n_ap] = sfft.ifft(Vc, axis=1).T
+    grid = sfft.fft(grid, axis=1, overwrite_x=True)
+    _, ir = _argmax_abs2(grid)
+    nu0 = float(sfft.fftfreq(m, dt_ap)[ir])
+    tc = float(times.mean())
+    groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
+    w0 = np.exp(-2j * np.pi * nu0 * (times - tc))
+    Wg = np.zeros((n_ap, len(groups)), dtype=complex)
+    for j, grp in enumerate(groups):
+        Wg[grp, j] = w0[grp] / grp.size
+    Vg = Wg.T @ V  # (G, n): each group stopped at the coarse rate and averaged
+    size = np.array([grp.size for grp in groups], dtype=float)
+    tg = np.array([times[grp].mean() for grp in groups]) - tc
+    freqs = sfft.fftfreq(n, 1.0 / fs)
+    tau0 = _lag_peak((size @ Vg) / n_ap, fs)
+    ph = np.unwrap(np.angle(Vg @ np.exp(-2j * np.pi * freqs * tau0)))
+    drate = float(np.polyfit(tg, ph, 1, w=np.sqrt(size))[0] / (2 * np.pi))
+    Vg *= np.exp(-2j * np.pi * drate * tg)[:, None]
+    Vm = (size @ Vg) / n_ap
+    tau_r = _lag_peak(Vm, fs)
+    taus = np.array([_lag_peak(Vg[j], fs) for j in range(len(groups))])
+    sigma = float(np.std(taus, ddof=1) / math.sqrt(len(groups)))
+    return tau_r, nu0 + drate, sigma, Vm
 
 
 def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: int = 1024,
@@ -356,60 +447,37 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     if aps_per_task is None:
         aps_per_task = max(64, -(-len(aps) // (4 * max(workers, 2)))) if dask else 64
     chunks = [aps[i: i + aps_per_task] for i in range(0, len(aps), aps_per_task)]
+    g = _coarse_bins(n)
+    V = np.zeros((aps.size, n), dtype=np.complex128)
+    Vc = np.empty((aps.size, n // g), dtype=np.complex128)
+    power = np.zeros(n)
+    cnt = np.zeros(aps.size, dtype=np.int64)
+    times = np.zeros(aps.size)
     if dask:
         parts = map_tasks(ap_task, [dict(base, aps=c) for c in chunks], scheduler=scheduler,
                           workers=workers)
+        for c, (Vp, cp, tp, Vcp, pp) in zip(chunks, parts, strict=True):
+            sl = slice(int(c[0]), int(c[-1]) + 1)
+            V[sl], cnt[sl], times[sl], Vc[sl] = Vp, cp, tp, Vcp
+            power += pp
         if progress:
             progress(len(aps) * S * n)
-    else:  # the same chunks, the set-up shared
-        parts = []
+    else:  # the same chunks, the set-up shared, written in place
+        rot = _rotation_setup(su, k)
         for c in chunks:
-            parts.append(ap_task(dict(base, aps=c, setup=su)))
+            sl = slice(int(c[0]), int(c[-1]) + 1)
+            cnt[sl], times[sl] = _aps_spectra(su, rot, k, n, S, c, V[sl], Vc[sl], power)
             if progress:
                 progress(len(c) * S * n)
-    V = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, n), complex)
-    times = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
+    keep = np.flatnonzero(cnt > 0)
+    if keep.size and keep[-1] - keep[0] + 1 == keep.size:  # one run (APs lost at the ends
+        keep = slice(int(keep[0]), int(keep[-1]) + 1)  # only): views, no copy
+    V, Vc, times = V[keep], Vc[keep], times[keep]
     if V.shape[0] < 4:
         raise RecordingError(f"{r1.meta_path}: {V.shape[0]} accumulation periods of {S} x {n} "
                              "samples overlap in both stations; accepted: at least 4")
+    tau_r, rate, sigma, Vm = _fringe_fit(V, Vc, times, fs, S * n / fs)
     n_ap = V.shape[0]
-    dt_ap = S * n / fs
-    # coarse delay and rate together (DiFX-style fringe search): lag spectrum over frequency
-    # (V averaged over g adjacent bins: at most 256 points), rate spectrum over APs,
-    # zero-padded 2x (the rate found is within 1/(4 T) of the peak: inside the capture range
-    # of the line fit through the AP phases); sum_k V e^{+2 pi j f tau} peaks at
-    # tau = -tau_r, and the FFT over APs of V_a ~ e^{+2 pi j nu t_a} peaks at +nu
-    g = max(1, n // 256)
-    Vc = V[:, 0::g].copy()
-    for i in range(1, g):
-        Vc += V[:, i::g]
-    m = 1 << int(math.ceil(math.log2(2 * n_ap)))  # rate grid 2x oversampled
-    grid = np.abs(sfft.fft(sfft.ifft(Vc, axis=1), n=m, axis=0))
-    ir, _ = np.unravel_index(int(np.argmax(grid)), grid.shape)
-    nu0 = float(sfft.fftfreq(m, dt_ap)[ir])
-    tc = times.mean()
-
-    def stopped(nu):  # rate stopping, per AP, and the rate-stopped mean spectrum
-        w = np.exp(-2j * np.pi * nu * (times - tc))
-        return w, (w @ V) / n_ap
-
-    # the fine rate from a line through the AP phases (coarse rate stopped, coarse delay
-    # removed), then the delay on the spectrum stopped at the fine rate
-    w, Vm = stopped(nu0)
-    ap_ph = np.unwrap(np.angle((V @ np.exp(-2j * np.pi * freqs * _lag_peak(Vm, fs))) * w))
-    rate = nu0 + float(np.polyfit(times - tc, ap_ph, 1)[0] / (2 * np.pi))
-    w, Vm = stopped(rate)
-    tau_r = _lag_peak(Vm, fs)
-    # formal sigma from the scatter of the same estimate over G groups of APs
-    groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
-    W = np.zeros((n_ap, len(groups)), dtype=complex)
-    for j, grp in enumerate(groups):
-        W[grp, j] = w[grp] / grp.size
-    Vg = W.T @ V
-    taus = np.array([_lag_peak(Vg[j], fs) for j in range(len(groups))])
-    sigma = float(np.std(taus, ddof=1) / math.sqrt(len(groups)))
-    power = np.zeros(n)
-    _power(V, power)
     var = (power / n_ap - np.abs(Vm) ** 2) / n_ap  # per bin, of the mean over APs
     centre = int(np.argmin(np.abs(times - times.mean())))
     t1 = float(times[centre])
