@@ -17,6 +17,15 @@ over the samples ``n = 4 j + c`` (``w = exp(2 pi j (4 beta + alpha (8 n + 16)))`
 exp(64 pi j alpha)``): a single chain waits on its own product every sample, four
 interleaved ones keep the multiplier busy and the memory access contiguous (3x).  The
 rounding of ``L`` products is ~``L * 1e-16`` rad.
+
+Where the phase is nearly linear (the fringe rotation after the NCO has taken the Doppler
+out), :func:`rows_mul` is cheaper still: the block as rows of :data:`ROW` samples, ``n = R k
++ j``, and the phasor the product ``A_k B_j`` of a row phasor ``A_k = exp(2 pi j c(R k))``
+(a quadratic recursion, once per row) and a column phasor ``B_j = exp(2 pi j (beta j +
+alpha j^2))`` (once per block).  Every product is independent of the others, so the loop
+runs in SIMD registers (2x the chains).  What it leaves out is the cross term ``2 alpha R k
+j`` of ``alpha n^2``, at most :func:`rows_error` (``< 2 |alpha| R lb``) cycles; callers use it
+where that is within their tolerance.
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ import numpy as np
 from numba import njit
 
 OFFSETS = np.array([0.0, 1.0, 0.25, 0.5, 0.75, 1.0])  # index 1: one sample; others: x L
+ROW = 16  # samples per row of rows_mul: 4 AVX2 registers of float64 pairs per component
 
 
 def check_tolerance(base_cycles: float, rate_hz: float, t_max_s: float) -> float:
@@ -167,3 +177,58 @@ def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
     for ch in range(lb - 4 * m):
         i = 2 * (xs + 4 * m + ch)
         out[s + 4 * m + ch] = complex(raw[i], raw[i + 1]) * qa[ch]
+
+
+@njit(cache=True, inline="always")
+def rows_error(alpha, lb):
+    """The largest phase (cycles) :func:`rows_mul` leaves out over ``lb`` samples: the
+    cross term ``2 |alpha| R k j`` at its largest ``k j`` over ``R k + j < lb``, ``j < R``
+    (the last row, or the last whole one)."""
+    km = (lb - 1) // ROW
+    kj = max(km * min(ROW - 1, lb - 1 - ROW * km), (km - 1) * (ROW - 1))
+    return 2.0 * abs(alpha) * ROW * kj
+
+
+@njit(cache=True, inline="always")
+def rows_mul(raw, xs, outf, s, lb, c0, beta, alpha, col):
+    """``out[s + n] = x[xs + n] exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb`` but
+    for the cross term (:func:`rows_error`), as ``A_k B_j`` (``n = R k + j``, ``R`` =
+    :data:`ROW`); ``outf``: ``out`` as interleaved float64, ``raw``: ``x``'s interleaved
+    components (any dtype), ``col``: scratch of ``(2, R)`` float64 (the column phasors,
+    real and imaginary parts).  The arrays are sliced first so that every index is a
+    non-negative loop variable: numba then drops its negative-index wraparound and LLVM
+    vectorises the row loop."""
+    R = ROW
+    b = complex(1.0, 0.0)
+    e = _cis(beta + alpha)  # B_{j+1} / B_j = exp(2 pi j (beta + alpha (2 j + 1)))
+    e2 = _cis(2.0 * alpha)
+    cre, cim = col[0], col[1]
+    for j in range(R):
+        cre[j] = b.real
+        cim[j] = b.imag
+        b *= e
+        e *= e2
+    A = _cis(c0)
+    ra = _cis(R * beta + alpha * R * R)  # A_{k+1} / A_k at k = 0
+    ga = _cis(2.0 * R * R * alpha)  # its step per row
+    x = raw[2 * xs: 2 * (xs + lb)]
+    y = outf[2 * s: 2 * (s + lb)]
+    m = lb // R
+    for k in range(m):  # whole rows: a constant trip count, unrolled and vectorised
+        _row(x, y, 2 * R * k, R, A, cre, cim)
+        A *= ra
+        ra *= ga
+    _row(x, y, 2 * R * m, lb - R * m, A, cre, cim)  # the rest
+
+
+@njit(cache=True, inline="always")
+def _row(x, y, o, cnt, A, cre, cim):
+    """``cnt`` samples of a row of :func:`rows_mul` from component ``o``: ``y = x A B_j``."""
+    ar, ai = A.real, A.imag
+    for j in range(cnt):
+        pr = ar * cre[j] - ai * cim[j]
+        pi = ar * cim[j] + ai * cre[j]
+        xr = float(x[o + 2 * j])
+        xi = float(x[o + 2 * j + 1])
+        y[o + 2 * j] = xr * pr - xi * pi
+        y[o + 2 * j + 1] = xr * pi + xi * pr

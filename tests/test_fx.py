@@ -96,7 +96,8 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
     """The FX rotation by phasor recursion between exact anchors equals the per-sample
     rotation to ROT_TOL_CYCLES (|difference| <= 2 pi tol |x|) over whole recordings of both
     stations, one of whose clocks jumps by 40 ns (the ground models the jump: blocks across
-    it fail their check and are rotated sample by sample, identically)."""
+    it fail their check; their sub-blocks of ROT_SUB samples are anchored again, and the
+    one holding the jump is rotated sample by sample, identically)."""
     from rings_payload.correlator import rotation as fx
     from rings_payload.correlator.pipeline import _setup
 
@@ -114,8 +115,35 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
         tol = fx.tolerance(rec, su.gm.delay[j])
         assert tol == fx.ROT_TOL_CYCLES  # a short recording: the base tolerance
         assert np.all(np.abs(got - want) <= 2 * np.pi * tol * x + 1e-9)
-        if su.clocks[j].jump_kind:  # a block across the jump was rotated exactly
-            assert np.any(np.all((np.abs(got - want) == 0).reshape(-1, fx.ROT_BLOCK), axis=1))
+        exact = np.all((np.abs(got - want) == 0).reshape(-1, fx.ROT_SUB), axis=1)
+        if su.clocks[j].jump_kind:  # the sub-block across the jump was rotated exactly ...
+            assert 1 <= exact.sum()
+        # ... and only sub-blocks across a kink: the jump, delay-polynomial interval ends
+        assert exact.sum() <= 2 * (1 + math.ceil(rec.n_samples / rec.sample_rate_hz))
+
+
+@pytest.mark.parametrize("lb", [1, 15, 16, 1000, 1024])
+@pytest.mark.parametrize("alpha", [0.0, 3e-14, 2e-11])
+def test_row_phasor_rotation_meets_its_error_bound(lb, alpha):
+    """rows_mul(x) = x exp(2 pi j (c0 + beta n + alpha n^2)) but for the cross term it
+    leaves out: the phase error stays within rows_error(alpha, lb) (plus float64
+    rounding, ~1e-12 cycle for the ~130 cycles of the block) and reaches at least a
+    quarter of it where that is above the rounding (the bound is not loose)."""
+    from rings_payload.phasor import ROW, rows_error, rows_mul
+
+    rng = np.random.default_rng(lb)
+    raw = rng.integers(-2000, 2000, 2 * (lb + 7)).astype(np.int16)
+    c0, beta = 0.37, 0.1234567
+    out = np.full(lb + 3, np.nan, dtype=complex)  # a margin either side stays untouched
+    rows_mul(raw, 7, out.view(np.float64), 1, lb, c0, beta, alpha, np.empty((2, ROW)))
+    x = raw[14: 14 + 2 * lb].astype(float).view(complex)
+    n = np.arange(lb)
+    err = np.angle(out[1: 1 + lb] / (x * np.exp(2j * np.pi * (c0 + beta * n + alpha * n * n))))
+    bound = rows_error(alpha, lb)
+    assert np.abs(err).max() / (2 * np.pi) <= bound + 1e-12
+    if bound > 1e-9:
+        assert np.abs(err).max() / (2 * np.pi) >= 0.25 * bound
+    assert np.isnan(out[0]) and np.isnan(out[-2:]).all()
 
 
 @pytest.mark.parametrize("n", [16, 256, 1024, 4096])

@@ -24,11 +24,21 @@ import numpy as np
 from numba import njit
 
 from ..geometry.delaypoly import cycles_at
-from ..phasor import anchor_offsets, chains_mul, check_tolerance, fit_block
+from ..phasor import (
+    ROW,
+    anchor_offsets,
+    chains_mul,
+    check_tolerance,
+    fit_block,
+    rows_error,
+    rows_mul,
+)
 from ..receiver import nco_from_meta
-from .tonephase import global_at, sample_times
+from .tonephase import global_at
 
 ROT_BLOCK = 1024  # samples between exact anchors of the fringe rotation
+ROT_SUB = 128  # anchors of a block that fails its check: sub-blocks, so that only the one
+# holding the kink (a delay-polynomial interval boundary, a clock jump) goes sample by sample
 ROT_TOL_CYCLES = 1e-8  # largest quadratic-vs-exact phase difference at the check anchors
 
 
@@ -47,19 +57,27 @@ def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
 def _rotate_rows(raw, starts, n, L, c_anch, tol, out, bad):
     """Row ``a`` of ``out``: the ``n`` samples of file index ``starts[a]`` on (``raw``: the
     interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6);
-    blocks failing the check (at ``tol / 2``) are flagged in ``bad``; where the quadratic
-    term stays below ``tol / 2`` over the block it is dropped (a linear phase, cheaper)."""
+    blocks failing the check (at ``tol / 2``) are flagged in ``bad``.  The other half of
+    ``tol`` goes to the recursion: where the quadratic term stays below it over the block
+    it is dropped (a linear phase), else where the row-phasor cross term does
+    (:func:`rings_payload.phasor.rows_error`) :func:`~rings_payload.phasor.rows_mul` runs,
+    else the exact quadratic chains."""
+    col = np.empty((2, ROW))
+    outf = out.reshape(-1).view(np.float64)
     for a in range(starts.size):
         for b in range(c_anch.shape[1]):
             s = b * L
             lb = min(L, n - s)
             ok, c0, beta, alpha = fit_block(c_anch[a, b], lb, 0.5 * tol)
-            if abs(alpha) * lb * lb <= 0.5 * tol:  # the quadratic term is within tolerance
-                alpha = 0.0
-            if ok:
-                chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
-            else:
+            if not ok:
                 bad[a, b] = True
+                continue
+            if abs(alpha) * lb * lb <= 0.5 * tol:
+                alpha = 0.0
+            if rows_error(alpha, lb) <= 0.5 * tol:
+                rows_mul(raw, starts[a] + s, outf, a * n + s, lb, c0, beta, alpha, col)
+            else:
+                chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
 
 
 def tolerance(rec, delay) -> float:
@@ -73,29 +91,36 @@ def tolerance(rec, delay) -> float:
                            t_end)
 
 
+def _exact(rec, delay, clock, x: np.ndarray, idx: np.ndarray, w0: float, t_ev: float,
+           nco) -> np.ndarray:
+    """The per-sample rotation of the complex samples ``x`` at file indices ``idx``."""
+    t = float(rec.glob["rings:time"]["start_s"]) + global_at(rec, idx) / rec.sample_rate_hz
+    nco = nco or nco_from_meta(rec.glob["rings:nco"])
+    xh = np.ascontiguousarray(np.broadcast_to(clock(t), t.shape), dtype=float)
+    out = np.empty(idx.size, dtype=np.complex128)
+    f = float(rec.glob["rings:sky_freq_hz"])
+    _rotate(np.ascontiguousarray(x, dtype=np.complex128), t, nco.cycles(t), xh, f, float(w0),
+            float(t_ev), delay.t_lo_s, delay.h_s, delay.tau0_s, delay.coef, out)
+    return out
+
+
 def residual(rec, delay, clock, start: int, count: int, w0: float = 0.0,
              t_ev: float = 0.0, nco=None) -> np.ndarray:
     """Rotated samples ``z`` of file samples ``start .. start+count-1``, every phase
     evaluated at every sample (the reference of :func:`rotate_into`)."""
-    x = rec.samples(start, count)
-    t = sample_times(rec, start, count)
-    nco = nco or nco_from_meta(rec.glob["rings:nco"])
-    xh = np.ascontiguousarray(np.broadcast_to(clock(t), t.shape), dtype=float)
-    out = np.empty(count, dtype=np.complex128)
-    f = float(rec.glob["rings:sky_freq_hz"])
-    _rotate(x, t, nco.cycles(t), xh, f, float(w0), float(t_ev), delay.t_lo_s, delay.h_s,
-            delay.tau0_s, delay.coef, out)
-    return out
+    return _exact(rec, delay, clock, rec.samples(start, count),
+                  np.arange(start, start + count, dtype=np.int64), w0, t_ev, nco)
 
 
 def anchor_cycles(rec, delay, clock, file_starts: np.ndarray, n: int, w0: float = 0.0,
-                  t_ev: float = 0.0, nco=None) -> np.ndarray:
+                  t_ev: float = 0.0, nco=None, block: int = ROT_BLOCK) -> np.ndarray:
     """The rotation phase (cycles, any whole-cycle offset) ``(runs, blocks, 6)`` at the
-    anchors of each run of ``n`` file samples from ``file_starts``; a real file position
-    ``p`` is at global index ``global_at(floor p) + frac p``."""
+    anchors of each run of ``n`` file samples from ``file_starts`` cut in blocks of
+    ``block``; a real file position ``p`` is at global index ``global_at(floor p) + frac
+    p``."""
     file_starts = np.asarray(file_starts, dtype=np.int64)
     nco = nco or nco_from_meta(rec.glob["rings:nco"])
-    offs = anchor_offsets(n, ROT_BLOCK)
+    offs = anchor_offsets(n, block)
     p = (file_starts[:, None, None] + offs[None]).ravel()
     ip = np.minimum(np.floor(p).astype(np.int64), rec.n_samples - 1)
     g = global_at(rec, ip) + (p - ip)
@@ -125,11 +150,31 @@ def rotate_into(rec, delay, clock, file_starts, n: int, c_anch: np.ndarray, out:
         raw, s0 = raw
     tol = tolerance(rec, delay) if tol is None else tol
     _rotate_rows(raw, file_starts - s0, n, ROT_BLOCK, c_anch, tol, out, bad)
-    for a, b in zip(*np.nonzero(bad), strict=True):
-        s = int(b) * ROT_BLOCK
-        lb = min(ROT_BLOCK, n - s)
-        out[a, s: s + lb] = residual(rec, delay, clock, int(file_starts[a]) + s, lb, w0, t_ev,
-                                     nco)
+    if not bad.any():
+        return
+    # the failed blocks again in sub-blocks with their own anchors ...
+    ra, rb = np.nonzero(bad)
+    lb = np.minimum(ROT_BLOCK, n - rb * ROT_BLOCK)
+    for m in np.unique(lb):  # one length (all but a short last block of each run)
+        sel = lb == m
+        a_s, off = ra[sel], rb[sel] * ROT_BLOCK
+        starts = file_starts[a_s] + off
+        c_sub = anchor_cycles(rec, delay, clock, starts, int(m), w0, t_ev, nco, ROT_SUB)
+        tmp = np.empty((starts.size, int(m)), dtype=np.complex128)
+        bad_sub = np.zeros(c_sub.shape[:2], dtype=np.bool_)
+        _rotate_rows(raw, starts - s0, int(m), ROT_SUB, c_sub, tol, tmp, bad_sub)
+        # ... and what still fails sample by sample, in one call
+        sa, sb = np.nonzero(bad_sub)
+        if sa.size:
+            cnt = np.minimum(ROT_SUB, int(m) - sb * ROT_SUB)
+            rows = np.repeat(sa, cnt)
+            first = np.repeat(sb * ROT_SUB - (np.cumsum(cnt) - cnt), cnt) + np.arange(cnt.sum())
+            idx = starts[rows] + first
+            comp = raw[2 * (idx - s0)[:, None] + np.arange(2)].astype(np.float64)
+            tmp[rows, first] = _exact(rec, delay, clock, comp[:, 0] + 1j * comp[:, 1], idx,
+                                      w0, t_ev, nco)
+        for r, (a, o) in enumerate(zip(a_s, off, strict=True)):
+            out[a, o: o + int(m)] = tmp[r]
 
 
 def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
