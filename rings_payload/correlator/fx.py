@@ -60,41 +60,65 @@ from ..errors import RecordingError
 from ..receiver import nco_from_meta
 from ..recording.sigmf_io import verify_sha512
 from .pipeline import _setup, gather
-from .rotation import anchor_cycles, rotate_into, tolerance
+from .rotation import anchored, rotate_into, tolerance
 from .tonephase import file_at, global_at
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
 
 
+XROW = 16  # bins per row of the cross-spectrum kernel (its column phasors: one table)
+XANCHOR = 256  # bins between exact evaluations of the fractional-delay phasor
+
+
 @njit(cache=True)
 def _cross_acc(Z1, Z2, delta, row, V):
     """``V[row[a], k] += Z1[a, k] conj(Z2[a, k]) exp(-2 pi j f_k delta[a] / f_s)`` (``f_k``
-    in FFT order): the fractional-delay phasor exact at the start of every 256 bins and by
-    recursion in four chains between."""
+    in FFT order).  The phase is linear in ``k`` within each half of the spectrum, so the
+    phasor is exactly the product of a row phasor (exact every :data:`XANCHOR` bins, by
+    recursion every :data:`XROW` between) and a column phasor (a table per segment): the
+    products are independent and, every index a non-negative loop variable, vectorised."""
     nap, n = Z1.shape
-    B = min(256, n // 2)
-    m = B // 4
+    if n < 2 * XROW:  # short spectra: every phasor evaluated
+        for a in range(nap):
+            d = -2.0 * math.pi * delta[a] / n
+            for k in range(n):
+                kk = k if k < n // 2 else k - n
+                V[row[a], k] += Z1[a, k] * Z2[a, k].conjugate() * complex(
+                    math.cos(d * kk), math.sin(d * kk))
+        return
+    col = np.empty((2, XROW))
+    cre, cim = col[0], col[1]
     for a in range(nap):
         d = -2.0 * math.pi * delta[a] / n  # radians per bin
-        step = complex(math.cos(d), math.sin(d))
-        r = row[a]
-        for k0 in range(0, n, B):
-            kk = k0 if k0 < n // 2 else k0 - n  # bins never straddle n/2 (B divides n/2)
-            g0, g1, g2, g3 = d * kk, d * (kk + m), d * (kk + 2 * m), d * (kk + 3 * m)
-            p0 = complex(math.cos(g0), math.sin(g0))
-            p1 = complex(math.cos(g1), math.sin(g1))
-            p2 = complex(math.cos(g2), math.sin(g2))
-            p3 = complex(math.cos(g3), math.sin(g3))
-            for j in range(m):
-                k = k0 + j
-                V[r, k] += Z1[a, k] * Z2[a, k].conjugate() * p0
-                V[r, k + m] += Z1[a, k + m] * Z2[a, k + m].conjugate() * p1
-                V[r, k + 2 * m] += Z1[a, k + 2 * m] * Z2[a, k + 2 * m].conjugate() * p2
-                V[r, k + 3 * m] += Z1[a, k + 3 * m] * Z2[a, k + 3 * m].conjugate() * p3
-                p0 *= step
-                p1 *= step
-                p2 *= step
-                p3 *= step
+        b = complex(1.0, 0.0)
+        e = complex(math.cos(d), math.sin(d))
+        for j in range(XROW):
+            cre[j] = b.real
+            cim[j] = b.imag
+            b *= e
+        step = complex(math.cos(d * XROW), math.sin(d * XROW))
+        z1 = Z1[a].view(np.float64)
+        z2 = Z2[a].view(np.float64)
+        v = V[row[a]].view(np.float64)
+        for ia in range(-(-n // XANCHOR)):  # (not a stepped range: its sign is unknown to
+            k0 = ia * XANCHOR  # LLVM, and a possibly negative index stops the vectoriser)
+            kk = k0 if k0 < n // 2 else k0 - n  # anchors never straddle n/2 (n/2 is a
+            A = complex(math.cos(d * kk), math.sin(d * kk))  # multiple of XROW)
+            for m in range(min(XANCHOR, n - k0) // XROW):
+                o = 2 * (k0 + XROW * m)
+                ar, ai = A.real, A.imag
+                for j in range(XROW):
+                    pr = ar * cre[j] - ai * cim[j]
+                    pi = ar * cim[j] + ai * cre[j]
+                    x1r, x1i = z1[o + 2 * j], z1[o + 2 * j + 1]
+                    x2r, x2i = z2[o + 2 * j], z2[o + 2 * j + 1]
+                    cr = x1r * x2r + x1i * x2i
+                    ci = x1i * x2r - x1r * x2i
+                    v[o + 2 * j] += cr * pr - ci * pi
+                    v[o + 2 * j + 1] += cr * pi + ci * pr
+                A *= step
+                if k0 + XROW * (m + 1) == n // 2:  # the second half starts at f = -f_s / 2
+                    A = complex(math.cos(-d * (n // 2)), math.sin(-d * (n // 2)))
 
 
 @njit(cache=True)
@@ -318,10 +342,10 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
         return cnt, np.zeros(aps.size)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
     (nco1, nco2), (tol1, tol2) = rot
-    c1 = anchor_cycles(r1, gm.delay[0], su.clocks[0], i1, n, nco=nco1)
-    c2 = anchor_cycles(r2, gm.delay[1], su.clocks[1], i2, n, nco=nco2)
     raw1 = (r1.read(int(i1.min()), int(i1.max()) + n - int(i1.min())), int(i1.min()))
     raw2 = (r2.read(int(i2.min()), int(i2.max()) + n - int(i2.min())), int(i2.min()))
+    an1 = anchored(r1, gm.delay[0], su.clocks[0], i1, n, raw1, nco=nco1, tol=tol1)
+    an2 = anchored(r2, gm.delay[1], su.clocks[1], i2, n, raw2, nco=nco2, tol=tol2)
     # batches of ~32k samples per station: rotation, FFT and cross spectrum in cache
     B = max(1, BATCH_SAMPLES // n)
     buf1 = np.empty((min(B, i1.size), n), dtype=np.complex128)
@@ -329,10 +353,8 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
     for b0 in range(0, i1.size, B):
         sl = slice(b0, min(b0 + B, i1.size))
         z1, z2 = buf1[: sl.stop - b0], buf2[: sl.stop - b0]
-        rotate_into(r1, gm.delay[0], su.clocks[0], i1[sl], n, c1[sl], z1, nco=nco1, raw=raw1,
-                    tol=tol1)
-        rotate_into(r2, gm.delay[1], su.clocks[1], i2[sl], n, c2[sl], z2, nco=nco2, raw=raw2,
-                    tol=tol2)
+        rotate_into(an1, raw1, z1, sl)
+        rotate_into(an2, raw2, z2, sl)
         Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
         _cross_acc(Z1, Z2, delta[sl], ap[sl], V)

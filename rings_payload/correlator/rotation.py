@@ -19,6 +19,7 @@ the exact phase's own precision late in long recordings, :func:`tolerance`), tes
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -54,24 +55,34 @@ def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
 
 
 @njit(cache=True)
-def _rotate_rows(raw, starts, n, L, c_anch, tol, out, bad):
+def _check(c_anch, n, L, tol, bad):
+    """``bad[a, b]``: block ``b`` of run ``a`` (``L`` samples, the last one of a run shorter)
+    fails its anchor check at ``tol / 2``."""
+    for a in range(c_anch.shape[0]):
+        for b in range(c_anch.shape[1]):
+            bad[a, b] = not fit_block(c_anch[a, b], min(L, n - b * L), 0.5 * tol)[0]
+
+
+@njit(cache=True)
+def _rotate_rows(raw, starts, n, L, c_anch, tol, out, fix_idx, fix):
     """Row ``a`` of ``out``: the ``n`` samples of file index ``starts[a]`` on (``raw``: the
-    interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6);
-    blocks failing the check (at ``tol / 2``) are flagged in ``bad``.  The other half of
-    ``tol`` goes to the recursion: where the quadratic term stays below it over the block
-    it is dropped (a linear phase), else where the row-phasor cross term does
-    (:func:`rings_payload.phasor.rows_error`) :func:`~rings_payload.phasor.rows_mul` runs,
-    else the exact quadratic chains."""
+    interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6),
+    except blocks with ``fix_idx[a, b] >= 0``, which failed their check (:func:`_check`)
+    and are copied from that row of ``fix``.  The quadratic through the anchors meets
+    them within ``tol / 2``; the other half goes to the recursion: where the quadratic term
+    stays below it over the block it is dropped (a linear phase), else where the
+    row-phasor cross term does (:func:`rings_payload.phasor.rows_error`)
+    :func:`~rings_payload.phasor.rows_mul` runs, else the exact quadratic chains."""
     col = np.empty((2, ROW))
     outf = out.reshape(-1).view(np.float64)
     for a in range(starts.size):
         for b in range(c_anch.shape[1]):
             s = b * L
             lb = min(L, n - s)
-            ok, c0, beta, alpha = fit_block(c_anch[a, b], lb, 0.5 * tol)
-            if not ok:
-                bad[a, b] = True
+            if fix_idx[a, b] >= 0:
+                out[a, s: s + lb] = fix[fix_idx[a, b], :lb]
                 continue
+            _, c0, beta, alpha = fit_block(c_anch[a, b], lb, 0.5 * tol)  # passed _check
             if abs(alpha) * lb * lb <= 0.5 * tol:
                 alpha = 0.0
             if rows_error(alpha, lb) <= 0.5 * tol:
@@ -132,49 +143,76 @@ def anchor_cycles(rec, delay, clock, file_starts: np.ndarray, n: int, w0: float 
     return c.reshape(file_starts.size, offs.shape[0], 6)
 
 
-def rotate_into(rec, delay, clock, file_starts, n: int, c_anch: np.ndarray, out: np.ndarray,
-                w0: float = 0.0, t_ev: float = 0.0, nco=None, raw=None,
-                tol: float | None = None) -> None:
-    """``out[a]`` = the rotated samples of the run ``file_starts[a] .. + n`` (anchors
-    ``c_anch`` from :func:`anchor_cycles` with the same ``w0, t_ev``); ``raw = (components,
-    s0)``: the file's samples from ``s0`` on, already read (else one read covers the
-    runs, consecutive or nearly); ``tol``: :func:`tolerance`, if the caller has it."""
-    file_starts = np.asarray(file_starts, dtype=np.int64)
-    bad = np.zeros(c_anch.shape[:2], dtype=np.bool_)
-    if file_starts.size == 0:
-        return
-    if raw is None:
-        s0 = int(file_starts.min())
-        raw = rec.read(s0, int(file_starts.max()) + n - s0)
-    else:
-        raw, s0 = raw
-    tol = tolerance(rec, delay) if tol is None else tol
-    _rotate_rows(raw, file_starts - s0, n, ROT_BLOCK, c_anch, tol, out, bad)
-    if not bad.any():
-        return
-    # the failed blocks again in sub-blocks with their own anchors ...
+@dataclass
+class Anchored:
+    """What the rotation of a set of runs (``n`` file samples from each of ``file_starts``)
+    needs besides their samples: the anchors ``c`` (``(runs, blocks, 6)``, from
+    :func:`anchor_cycles`), the check tolerance ``tol``, and the blocks that fail their
+    check already rotated: ``fix[fix_idx[a, b]]`` for block ``b`` of run ``a`` (``-1``: none)."""
+
+    file_starts: np.ndarray
+    n: int
+    c: np.ndarray
+    tol: float
+    fix_idx: np.ndarray
+    fix: np.ndarray
+
+
+def _fixups(rec, delay, clock, starts, n, c, L, tol, raw, s0, w0, t_ev, nco):
+    """``(fix_idx, fix)`` for runs anchored every ``L`` (``c``): the blocks failing their
+    check are re-anchored every :data:`ROT_SUB` samples (the same recursion, one call for
+    all of them), and the sub-blocks failing theirs rotated sample by sample (one call)."""
+    bad = np.zeros(c.shape[:2], dtype=np.bool_)
+    _check(c, n, L, tol, bad)
+    fix_idx = np.full(bad.shape, -1, dtype=np.int64)
     ra, rb = np.nonzero(bad)
-    lb = np.minimum(ROT_BLOCK, n - rb * ROT_BLOCK)
-    for m in np.unique(lb):  # one length (all but a short last block of each run)
-        sel = lb == m
-        a_s, off = ra[sel], rb[sel] * ROT_BLOCK
-        starts = file_starts[a_s] + off
-        c_sub = anchor_cycles(rec, delay, clock, starts, int(m), w0, t_ev, nco, ROT_SUB)
-        tmp = np.empty((starts.size, int(m)), dtype=np.complex128)
-        bad_sub = np.zeros(c_sub.shape[:2], dtype=np.bool_)
-        _rotate_rows(raw, starts - s0, int(m), ROT_SUB, c_sub, tol, tmp, bad_sub)
-        # ... and what still fails sample by sample, in one call
-        sa, sb = np.nonzero(bad_sub)
-        if sa.size:
-            cnt = np.minimum(ROT_SUB, int(m) - sb * ROT_SUB)
-            rows = np.repeat(sa, cnt)
-            first = np.repeat(sb * ROT_SUB - (np.cumsum(cnt) - cnt), cnt) + np.arange(cnt.sum())
-            idx = starts[rows] + first
-            comp = raw[2 * (idx - s0)[:, None] + np.arange(2)].astype(np.float64)
-            tmp[rows, first] = _exact(rec, delay, clock, comp[:, 0] + 1j * comp[:, 1], idx,
-                                      w0, t_ev, nco)
-        for r, (a, o) in enumerate(zip(a_s, off, strict=True)):
-            out[a, o: o + int(m)] = tmp[r]
+    fix = np.zeros((ra.size, L), dtype=np.complex128)
+    if ra.size == 0:
+        return fix_idx, fix
+    fix_idx[ra, rb] = np.arange(ra.size)
+    lb = np.minimum(L, n - rb * L)
+    bs = starts[ra] + rb * L  # the failed blocks' file starts
+    if L <= ROT_SUB:  # sample by sample
+        rows = np.repeat(np.arange(ra.size), lb)
+        pos = np.arange(lb.sum()) - np.repeat(np.cumsum(lb) - lb, lb)
+        idx = bs[rows] + pos
+        comp = raw[2 * (idx - s0)[:, None] + np.arange(2)].astype(np.float64)
+        fix[rows, pos] = _exact(rec, delay, clock, comp[:, 0] + 1j * comp[:, 1], idx, w0,
+                                t_ev, nco)
+        return fix_idx, fix
+    for m in np.unique(lb):  # one length (all but the short last block of a run)
+        sel = np.flatnonzero(lb == m)
+        m = int(m)
+        c_sub = anchor_cycles(rec, delay, clock, bs[sel], m, w0, t_ev, nco, ROT_SUB)
+        sub_idx, sub_fix = _fixups(rec, delay, clock, bs[sel], m, c_sub, ROT_SUB, tol, raw,
+                                   s0, w0, t_ev, nco)
+        tmp = np.empty((sel.size, m), dtype=np.complex128)
+        _rotate_rows(raw, bs[sel] - s0, m, ROT_SUB, c_sub, tol, tmp, sub_idx, sub_fix)
+        fix[sel, :m] = tmp
+    return fix_idx, fix
+
+
+def anchored(rec, delay, clock, file_starts, n: int, raw, w0: float = 0.0, t_ev: float = 0.0,
+             nco=None, tol: float | None = None) -> Anchored:
+    """The :class:`Anchored` of the runs ``file_starts[a] .. + n``; ``raw = (components,
+    s0)``: the file's samples from ``s0`` on, covering the runs; ``tol``:
+    :func:`tolerance`, if the caller has it."""
+    file_starts = np.asarray(file_starts, dtype=np.int64)
+    nco = nco or nco_from_meta(rec.glob["rings:nco"])
+    tol = tolerance(rec, delay) if tol is None else tol
+    c = anchor_cycles(rec, delay, clock, file_starts, n, w0, t_ev, nco)
+    fix_idx, fix = _fixups(rec, delay, clock, file_starts, n, c, ROT_BLOCK, tol, raw[0],
+                           raw[1], w0, t_ev, nco)
+    return Anchored(file_starts, n, c, tol, fix_idx, fix)
+
+
+def rotate_into(anch: Anchored, raw, out: np.ndarray, rows=slice(None)) -> None:
+    """``out[i]`` = the rotated samples of run ``rows[i]`` of ``anch`` (``raw = (components,
+    s0)`` as for :func:`anchored`)."""
+    starts = anch.file_starts[rows]
+    if starts.size:
+        _rotate_rows(raw[0], starts - raw[1], anch.n, ROT_BLOCK, anch.c[rows], anch.tol, out,
+                     anch.fix_idx[rows], anch.fix)
 
 
 def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
@@ -184,7 +222,7 @@ def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
     file_starts = np.asarray(file_starts, dtype=np.int64)
     out = np.empty((file_starts.size, n), dtype=np.complex128)
     if file_starts.size:
-        nco = nco or nco_from_meta(rec.glob["rings:nco"])
-        c = anchor_cycles(rec, delay, clock, file_starts, n, w0, t_ev, nco)
-        rotate_into(rec, delay, clock, file_starts, n, c, out, w0, t_ev, nco)
+        s0 = int(file_starts.min())
+        raw = (rec.read(s0, int(file_starts.max()) + n - s0), s0)
+        rotate_into(anchored(rec, delay, clock, file_starts, n, raw, w0, t_ev, nco), raw, out)
     return out
