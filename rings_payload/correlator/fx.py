@@ -153,6 +153,7 @@ def _argmax_abs2(G):
     return bi, bj
 
 
+GRID_BYTES = 1 << 20  # the fringe search's lag x rate grid, a block of lags at a time
 GROUPS = 8  # AP groups whose estimates' scatter gives the formal sigma
 UPSAMPLE = 16  # lag-function interpolation factor of the fringe search
 
@@ -327,9 +328,10 @@ def _coarse_bins(n: int) -> int:
 
 
 def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray,
-                 Vc: np.ndarray, power: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 lags: np.ndarray, power: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The APs ``aps``: their mean cross spectra into ``V`` (``(aps.size, n)``, zeroed;
-    rows of APs with no valid segment stay 0), their coarse spectra into ``Vc`` and
+    rows of APs with no valid segment stay 0), their coarse lag spectra (single precision,
+    for the fringe search) into ``lags`` and
     ``sum_a |V_a|^2`` added to ``power``.  Returns the valid segments per AP and the AP
     centres (the mean of their segment centres; 0 where none).  ``rot``: from
     :func:`_rotation_setup`."""
@@ -360,7 +362,9 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
         _cross_acc(Z1, Z2, delta[sl], ap[sl], V)
     cnt = np.bincount(ap, minlength=aps.size)
     ta = np.bincount(ap, weights=t1c, minlength=aps.size)
+    Vc = np.empty((aps.size, lags.shape[1]), dtype=np.complex128)
     _finish_aps(V, cnt, _coarse_bins(n), Vc, power)
+    lags[:] = sfft.ifft(Vc, axis=1, overwrite_x=True)
     return cnt, ta / np.maximum(cnt, 1)
 
 
@@ -373,7 +377,7 @@ def _rotation_setup(su, k: int):
 
 
 def ap_task(task: dict):
-    """Visibilities of the APs ``task['aps']``: ``(V, cnt, t, Vc, power)`` as
+    """Visibilities of the APs ``task['aps']``: ``(V, cnt, t, lags, power)`` as
     :func:`_aps_spectra` fills them (a picklable unit of work: each task opens the
     recordings itself, so long correlations split across Dask workers)."""
     su = _setup(task["inputs"], task["clock_window_s"], task["clock_order"], verify_hash=False)
@@ -385,23 +389,23 @@ def ap_task(task: dict):
     n, S = _lengths(su.rs.recs[(0, k)].sample_rate_hz, task["ap_s"], task["fft_len"])
     aps = np.asarray(task["aps"], dtype=np.int64)
     V = np.zeros((aps.size, n), dtype=np.complex128)
-    Vc = np.empty((aps.size, n // _coarse_bins(n)), dtype=np.complex128)
+    lags = np.empty((aps.size, n // _coarse_bins(n)), dtype=np.complex64)
     power = np.zeros(n)
-    cnt, t = _aps_spectra(su, _rotation_setup(su, k), k, n, S, aps, V, Vc, power)
-    return V, cnt, t, Vc, power
+    cnt, t = _aps_spectra(su, _rotation_setup(su, k), k, n, S, aps, V, lags, power)
+    return V, cnt, t, lags, power
 
 
-def _fringe_fit(V: np.ndarray, Vc: np.ndarray, times: np.ndarray, fs: float, dt_ap: float):
+def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, dt_ap: float):
     """``(tau_r, rate_hz, sigma_s, Vm)``: the residual delay and fringe rate of the
-    visibilities ``V`` (``(n_ap, N)``, FFT order; ``Vc`` their coarse spectra, ``times`` the
+    visibilities ``V`` (``(n_ap, N)``, FFT order; ``lags`` their coarse lag spectra, ``times`` the
     AP centres), the delay's formal sigma and the rate-stopped mean spectrum.
 
-    1. Coarse delay and rate together (DiFX-style fringe search): the lag spectra of ``Vc``
-       (one per AP), Fourier transformed over APs on a grid zero-padded to twice the APs
-       (the rate found is within ``1/(4 T)`` of the peak, ``T`` the span), in single
-       precision (only its peak is used).  ``sum_k V e^{+2 pi j f tau}`` peaks at
-       ``tau = -tau_r``, and the transform over APs of ``V_a ~ e^{+2 pi j nu t_a}`` at
-       ``+nu``.
+    1. Coarse delay and rate together (DiFX-style fringe search): the lag spectra of the
+       coarse spectra (one per AP, single precision: only the peak is used), Fourier
+       transformed over APs on a grid zero-padded to twice the APs (the rate found is
+       within ``1/(4 T)`` of the peak, ``T`` the span), :data:`GRID_BYTES` at a time.
+       ``sum_k V e^{+2 pi j f tau}`` peaks at ``tau = -tau_r``, and the transform over APs
+       of ``V_a ~ e^{+2 pi j nu t_a}`` at ``+nu``.
     2. The APs in :data:`GROUPS` consecutive groups, each stopped at the coarse rate and
        averaged (``Vg``, the only full pass over ``V``).  The fine rate: a line through the
        groups' phases (coarse delay removed; within ``1/(4 T)`` the phase moves less than a
@@ -412,10 +416,18 @@ def _fringe_fit(V: np.ndarray, Vc: np.ndarray, times: np.ndarray, fs: float, dt_
        groups' own lag peaks divided by ``sqrt(G)``."""
     n_ap, n = V.shape
     m = 1 << int(math.ceil(math.log2(2 * n_ap)))  # rate grid 2x oversampled
-    grid = np.zeros((Vc.shape[1], m), dtype=np.complex64)  # (lag, AP) -> (lag, rate)
-    grid[:, :n_ap] = sfft.ifft(Vc, axis=1).T
-    grid = sfft.fft(grid, axis=1, overwrite_x=True)
-    _, ir = _argmax_abs2(grid)
+    lags = lags.T  # (lag, AP)
+    nb = max(1, min(lags.shape[0], GRID_BYTES // (8 * m)))  # lags per block of the grid
+    grid = np.zeros((nb, m), dtype=np.complex64)  # (lag, AP) -> (lag, rate), reused
+    best, ir = -1.0, 0
+    for l0 in range(0, lags.shape[0], nb):
+        g = grid[: min(nb, lags.shape[0] - l0)]
+        g[:, :n_ap] = lags[l0: l0 + g.shape[0]]
+        g[:, n_ap:] = 0
+        G = sfft.fft(g, axis=1, overwrite_x=True)  # g is refilled for the next block
+        i, j = _argmax_abs2(G)
+        if abs(G[i, j]) > best:
+            best, ir = abs(G[i, j]), j
     nu0 = float(sfft.fftfreq(m, dt_ap)[ir])
     tc = float(times.mean())
     groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
@@ -471,16 +483,16 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     chunks = [aps[i: i + aps_per_task] for i in range(0, len(aps), aps_per_task)]
     g = _coarse_bins(n)
     V = np.zeros((aps.size, n), dtype=np.complex128)
-    Vc = np.empty((aps.size, n // g), dtype=np.complex128)
+    lags = np.empty((aps.size, n // g), dtype=np.complex64)
     power = np.zeros(n)
     cnt = np.zeros(aps.size, dtype=np.int64)
     times = np.zeros(aps.size)
     if dask:
         parts = map_tasks(ap_task, [dict(base, aps=c) for c in chunks], scheduler=scheduler,
                           workers=workers)
-        for c, (Vp, cp, tp, Vcp, pp) in zip(chunks, parts, strict=True):
+        for c, (Vp, cp, tp, lp, pp) in zip(chunks, parts, strict=True):
             sl = slice(int(c[0]), int(c[-1]) + 1)
-            V[sl], cnt[sl], times[sl], Vc[sl] = Vp, cp, tp, Vcp
+            V[sl], cnt[sl], times[sl], lags[sl] = Vp, cp, tp, lp
             power += pp
         if progress:
             progress(len(aps) * S * n)
@@ -488,17 +500,17 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
         rot = _rotation_setup(su, k)
         for c in chunks:
             sl = slice(int(c[0]), int(c[-1]) + 1)
-            cnt[sl], times[sl] = _aps_spectra(su, rot, k, n, S, c, V[sl], Vc[sl], power)
+            cnt[sl], times[sl] = _aps_spectra(su, rot, k, n, S, c, V[sl], lags[sl], power)
             if progress:
                 progress(len(c) * S * n)
     keep = np.flatnonzero(cnt > 0)
     if keep.size and keep[-1] - keep[0] + 1 == keep.size:  # one run (APs lost at the ends
         keep = slice(int(keep[0]), int(keep[-1]) + 1)  # only): views, no copy
-    V, Vc, times = V[keep], Vc[keep], times[keep]
+    V, lags, times = V[keep], lags[keep], times[keep]
     if V.shape[0] < 4:
         raise RecordingError(f"{r1.meta_path}: {V.shape[0]} accumulation periods of {S} x {n} "
                              "samples overlap in both stations; accepted: at least 4")
-    tau_r, rate, sigma, Vm = _fringe_fit(V, Vc, times, fs, S * n / fs)
+    tau_r, rate, sigma, Vm = _fringe_fit(V, lags, times, fs, S * n / fs)
     n_ap = V.shape[0]
     var = (power / n_ap - np.abs(Vm) ** 2) / n_ap  # per bin, of the mean over APs
     centre = int(np.argmin(np.abs(times - times.mean())))
