@@ -58,7 +58,7 @@ from scipy import fft as sfft
 
 from ..errors import RecordingError
 from ..receiver import nco_from_meta
-from ..recording.sigmf_io import verify_sha512
+from ..recording.sigmf_io import DATATYPES, verify_sha512
 from .pipeline import _setup, gather
 from .rotation import anchored, rotate_into, tolerance
 from .tonephase import file_at, global_at
@@ -122,22 +122,22 @@ def _cross_acc(Z1, Z2, delta, row, V):
 
 
 @njit(cache=True)
-def _finish_aps(V, cnt, g, Vc, power):
-    """Per AP row ``a`` of ``V`` (segment sums): the mean (``V[a] /= cnt[a]``, rows with no
-    segment left at 0), its ``g`` adjacent bins summed (``Vc[a, i] = sum_l V[a, g i + l]``,
-    the fringe search's coarse spectrum) and ``power[k] += |V[a, k]|^2``: one pass over the
-    chunk while it is in cache."""
-    for a in range(V.shape[0]):
+def _finish_aps(acc, cnt, g, Vc, power, V):
+    """Per AP row ``a`` of ``acc`` (segment sums, float64): the mean into ``V`` (single
+    precision; rows with no segment left at 0), its ``g`` adjacent bins summed (``Vc[a, i]
+    = sum_l mean[a, g i + l]``, the fringe search's coarse spectrum) and ``power[k] +=
+    |mean[a, k]|^2``: one pass over the chunk while it is in cache."""
+    for a in range(acc.shape[0]):
         s = 1.0 / cnt[a] if cnt[a] > 0 else 0.0
         for i in range(Vc.shape[1]):
-            acc = 0j
+            c = 0j
             for l in range(g):
                 k = g * i + l
-                v = V[a, k] * s
+                v = acc[a, k] * s
                 V[a, k] = v
-                acc += v
+                c += v
                 power[k] += v.real * v.real + v.imag * v.imag
-            Vc[a, i] = acc
+            Vc[a, i] = c
 
 
 @njit(cache=True)
@@ -329,8 +329,9 @@ def _coarse_bins(n: int) -> int:
 
 def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray,
                  lags: np.ndarray, power: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The APs ``aps``: their mean cross spectra into ``V`` (``(aps.size, n)``, zeroed;
-    rows of APs with no valid segment stay 0), their coarse lag spectra (single precision,
+    """The APs ``aps``: their mean cross spectra into ``V`` (``(aps.size, n)``, single
+    precision, accumulated in double; rows of APs with no valid segment set to 0), their
+    coarse lag spectra (single precision,
     for the fringe search) into ``lags`` and
     ``sum_a |V_a|^2`` added to ``power``.  Returns the valid segments per AP and the AP
     centres (the mean of their segment centres; 0 where none).  ``rot``: from
@@ -341,11 +342,14 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
     ok, i1, i2, delta, t1c = _segment_plan(su, r1, r2, n, segs)
     cnt = np.zeros(aps.size, dtype=np.int64)
     if i1.size == 0:
+        V[:] = 0
+        lags[:] = 0
         return cnt, np.zeros(aps.size)
+    acc = rot.accumulator(aps.size, n)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
-    (nco1, nco2), (tol1, tol2) = rot
-    raw1 = (r1.read(int(i1.min()), int(i1.max()) + n - int(i1.min())), int(i1.min()))
-    raw2 = (r2.read(int(i2.min()), int(i2.max()) + n - int(i2.min())), int(i2.min()))
+    (nco1, nco2), (tol1, tol2) = rot.ncos, rot.tols
+    raw1 = rot.read(0, r1, int(i1.min()), int(i1.max()) + n - int(i1.min()))
+    raw2 = rot.read(1, r2, int(i2.min()), int(i2.max()) + n - int(i2.min()))
     an1 = anchored(r1, gm.delay[0], su.clocks[0], i1, n, raw1, nco=nco1, tol=tol1)
     an2 = anchored(r2, gm.delay[1], su.clocks[1], i2, n, raw2, nco=nco2, tol=tol2)
     # batches of ~32k samples per station: rotation, FFT and cross spectrum in cache
@@ -359,21 +363,46 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
         rotate_into(an2, raw2, z2, sl)
         Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
-        _cross_acc(Z1, Z2, delta[sl], ap[sl], V)
+        _cross_acc(Z1, Z2, delta[sl], ap[sl], acc)
     cnt = np.bincount(ap, minlength=aps.size)
     ta = np.bincount(ap, weights=t1c, minlength=aps.size)
     Vc = np.empty((aps.size, lags.shape[1]), dtype=np.complex128)
-    _finish_aps(V, cnt, _coarse_bins(n), Vc, power)
+    _finish_aps(acc, cnt, _coarse_bins(n), Vc, power, V)
     lags[:] = sfft.ifft(Vc, axis=1, overwrite_x=True)
     return cnt, ta / np.maximum(cnt, 1)
 
 
-def _rotation_setup(su, k: int):
-    """What every chunk shares: the two recordings' parsed NCO models and their fringe
-    rotation tolerances (:func:`.rotation.tolerance`)."""
+@dataclass
+class _Shared:
+    """What every chunk of a task shares: the two recordings' parsed NCO models, their
+    fringe rotation tolerances (:func:`.rotation.tolerance`) and a read buffer each."""
+
+    ncos: tuple
+    tols: tuple
+    bufs: list
+    acc: np.ndarray | None = None
+
+    def accumulator(self, rows: int, n: int) -> np.ndarray:
+        """A zeroed float64 ``(rows, n)`` cross-spectrum accumulator, the same memory for
+        every chunk (it stays in cache)."""
+        if self.acc is None or self.acc.shape[0] < rows or self.acc.shape[1] != n:
+            self.acc = np.empty((rows, n), dtype=np.complex128)
+        a = self.acc[:rows]
+        a[:] = 0
+        return a
+
+    def read(self, j: int, rec, start: int, count: int) -> tuple[np.ndarray, int]:
+        """``(components, start)`` of samples ``start .. + count`` of station ``j``."""
+        dt, nc = DATATYPES[rec.datatype]
+        if self.bufs[j] is None or self.bufs[j].size < nc * count or self.bufs[j].dtype != dt:
+            self.bufs[j] = np.empty(nc * count + (nc * count) // 8, dtype=dt)
+        return rec.read(start, count, out=self.bufs[j]), start
+
+
+def _rotation_setup(su, k: int) -> _Shared:
     recs = (su.rs.recs[(0, k)], su.rs.recs[(1, k)])
-    return (tuple(nco_from_meta(r.glob["rings:nco"]) for r in recs),
-            tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)))
+    return _Shared(tuple(nco_from_meta(r.glob["rings:nco"]) for r in recs),
+                   tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)), [None, None])
 
 
 def ap_task(task: dict):
@@ -388,7 +417,7 @@ def ap_task(task: dict):
             verify_sha512(r.data_path, r.glob["core:sha512"], r.meta_path)
     n, S = _lengths(su.rs.recs[(0, k)].sample_rate_hz, task["ap_s"], task["fft_len"])
     aps = np.asarray(task["aps"], dtype=np.int64)
-    V = np.zeros((aps.size, n), dtype=np.complex128)
+    V = np.empty((aps.size, n), dtype=np.complex64)
     lags = np.empty((aps.size, n // _coarse_bins(n)), dtype=np.complex64)
     power = np.zeros(n)
     cnt, t = _aps_spectra(su, _rotation_setup(su, k), k, n, S, aps, V, lags, power)
@@ -432,10 +461,11 @@ def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, d
     tc = float(times.mean())
     groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
     w0 = np.exp(-2j * np.pi * nu0 * (times - tc))
-    Wg = np.zeros((n_ap, len(groups)), dtype=complex)
+    Wg = np.zeros((n_ap, len(groups)), dtype=V.dtype)
     for j, grp in enumerate(groups):
         Wg[grp, j] = w0[grp] / grp.size
-    Vg = Wg.T @ V  # (G, n): each group stopped at the coarse rate and averaged
+    Vg = (Wg.T @ V).astype(np.complex128)  # (G, n): each group stopped at the coarse rate
+    # and averaged (in V's precision)
     size = np.array([grp.size for grp in groups], dtype=float)
     tg = np.array([times[grp].mean() for grp in groups]) - tc
     freqs = sfft.fftfreq(n, 1.0 / fs)
@@ -482,7 +512,7 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
         aps_per_task = max(64, -(-len(aps) // (4 * max(workers, 2)))) if dask else 64
     chunks = [aps[i: i + aps_per_task] for i in range(0, len(aps), aps_per_task)]
     g = _coarse_bins(n)
-    V = np.zeros((aps.size, n), dtype=np.complex128)
+    V = np.empty((aps.size, n), dtype=np.complex64)
     lags = np.empty((aps.size, n // g), dtype=np.complex64)
     power = np.zeros(n)
     cnt = np.zeros(aps.size, dtype=np.int64)

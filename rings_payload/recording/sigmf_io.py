@@ -165,10 +165,12 @@ class Recording:
         dt, nc = DATATYPES[self.datatype]
         return os.path.getsize(self.data_path) // (dt.itemsize * nc)
 
-    def read(self, start: int, count: int) -> np.ndarray:
+    def read(self, start: int, count: int, out: np.ndarray | None = None) -> np.ndarray:
         """The interleaved components of samples ``start .. start+count-1`` (no scaling),
         read from the file (not memory-mapped: pages read stay out of the process's
-        resident set, so memory does not grow with what has been read)."""
+        resident set, so memory does not grow with what has been read).  ``out``: a
+        contiguous buffer of the file's component type to read into (its first
+        components are returned), to save allocating one per read."""
         dt, nc = DATATYPES[self.datatype]
         start = max(0, int(start))
         count = max(0, min(int(count), self.n_samples - start))
@@ -176,7 +178,11 @@ class Recording:
         if fh is None:
             fh = self.__dict__["_fh"] = open(self.data_path, "rb")  # noqa: SIM115
         fh.seek(start * nc * dt.itemsize)
-        return np.fromfile(fh, dtype=dt, count=nc * count)
+        if out is None or out.dtype != dt or out.size < nc * count:
+            return np.fromfile(fh, dtype=dt, count=nc * count)
+        view = out[: nc * count]
+        got = fh.readinto(memoryview(view).cast("B"))
+        return view[: got // dt.itemsize]
 
     @functools.cached_property
     def _segments(self) -> list[tuple[int, int, int]]:
