@@ -59,9 +59,19 @@ def comparisons_from_latches(latches, k_s, frac_bits: int, counter_at_t0: int, t
                              adc_rate_hz: float) -> np.ndarray:
     """The ground's clock comparisons ``T(L_k) - k`` (seconds) from latched words."""
     one = 1 << int(frac_bits)
+    if len(latches) != len(k_s):
+        raise ValueError(f"{len(latches)} latches but {len(k_s)} GNSS seconds")
+    base = int(counter_at_t0) * one
+    try:  # the counts since t0 (exact integers) fit int64 for sessions up to months
+        counts = np.array([int(w) - base for w in latches], dtype=np.int64)
+    except OverflowError:  # a counter far from t0: the same, one latch at a time
+        counts = None
     out = np.empty(len(latches))
+    if counts is not None:
+        whole, frac = np.divmod(counts, one)
+        out[:] = (t0_s - np.asarray(k_s, dtype=float)) + (whole + frac / one) / adc_rate_hz
+        return out
     for i, (w, k) in enumerate(zip(latches, k_s, strict=True)):
-        counts = int(w) - int(counter_at_t0) * one  # exact integer arithmetic
-        whole, frac = divmod(counts, one)
+        whole, frac = divmod(int(w) - base, one)
         out[i] = (t0_s - float(k)) + (whole + frac / one) / adc_rate_hz
     return out

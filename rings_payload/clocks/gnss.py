@@ -163,7 +163,10 @@ def predicted_residual_s(h: dict, sigma_s: float, window_s: float, session_s: fl
     """
     fh = 0.5 / tau0_s
     f = np.geomspace(1e-9, fh, 40000)
-    sy = sum(float(h.get(a, 0.0)) * f**a for a in (2, 1, 0, -1, -2))
+    sy = np.zeros_like(f)
+    for a in (2, 1, 0, -1, -2):  # the terms a clock has (integer powers: no general pow)
+        if h.get(a, 0.0):
+            sy += float(h[a]) * (f ** a if a >= -1 else 1.0 / (f * f))
     g = (np.sinc(f * session_s) - np.sinc(f * window_s)) ** 2
     var_clock = np.trapezoid(sy / (2 * np.pi * f) ** 2 * g, f)
     var_meas = sigma_s**2 * tau0_s / window_s
