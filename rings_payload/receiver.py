@@ -19,7 +19,8 @@ Two receivers produce recordings of the same form:
   (the path :meth:`FastReceiver.process` still takes for an RFI carrier).
 
 :func:`nco_from_meta` gives the ground either model from ``rings:nco``; both offer
-``cycles(T)``, the phase the receiver removed at station times ``T``.
+``cycles(T)``, the phase the receiver removed at station times ``T``, and ``breaks_s(T0, T1)``,
+where its piecewise model starts a new piece.
 
 Stages and conventions
 ----------------------
@@ -71,6 +72,13 @@ class NcoModel:
     p0_cycles: np.ndarray
     p1_hz: np.ndarray
     p2_hz_per_s: np.ndarray
+
+    def breaks_s(self, t0_s: float, t1_s: float) -> np.ndarray:
+        """Station times inside ``(t0_s, t1_s)`` where the next quadratic starts (its
+        frequency slope may jump there)."""
+        i = np.arange(math.floor((t0_s - self.t0_s) / self.update_s) + 1,
+                      math.ceil((t1_s - self.t0_s) / self.update_s))
+        return self.t0_s + i[(i > 0) & (i < len(self.p0_cycles))] * self.update_s
 
     def cycles(self, t_s: np.ndarray) -> np.ndarray:
         """``frac(psi(t))`` for station times ``t_s``."""
@@ -125,6 +133,14 @@ class IntegerNcoModel:
     adc_rate_hz: float
     t_adc0_s: float
     if_hz: float
+
+    def breaks_s(self, t0_s: float, t1_s: float) -> np.ndarray:
+        """Station times inside ``(t0_s, t1_s)`` where the next FTW interval starts (its
+        frequency and ramp change there)."""
+        L = self.schedule.interval_samples
+        n0, n1 = ((t - self.t_adc0_s) * self.adc_rate_hz for t in (t0_s, t1_s))
+        i = np.arange(math.floor(n0 / L) + 1, math.ceil(n1 / L))
+        return self.t_adc0_s + i[(i > 0) & (i < len(self.schedule.f0))] * L / self.adc_rate_hz
 
     def cycles(self, t_s: np.ndarray) -> np.ndarray:
         t = np.ascontiguousarray(np.atleast_1d(t_s), dtype=float)

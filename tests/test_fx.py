@@ -95,9 +95,11 @@ def test_fx_on_a_dask_local_cluster_gives_the_serial_numbers(tmp_path):
 def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
     """The FX rotation by phasor recursion between exact anchors equals the per-sample
     rotation to ROT_TOL_CYCLES (|difference| <= 2 pi tol |x|) over whole recordings of both
-    stations, one of whose clocks jumps by 40 ns (the ground models the jump: blocks across
-    it fail their check; their sub-blocks of ROT_SUB samples are anchored again, and the
-    one holding the jump is rotated sample by sample, identically)."""
+    stations, one of whose clocks jumps by 40 ns (the ground models the jump).  Blocks are
+    cut at the model's known kinks (the jump, the NCO's segments, the a-priori delay's
+    interval ends) and none fails its check; with those cuts withheld, blocks across a kink
+    fail theirs, and only those: their sub-blocks of ROT_SUB samples are anchored again (one
+    still failing is rotated sample by sample), to the same tolerance."""
     from rings_payload.correlator import rotation as fx
     from rings_payload.correlator.pipeline import _setup
 
@@ -106,20 +108,57 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
     assert any(c.jump_kind == "time" for c in su.clocks)
     n = 4096
     for j in range(2):
-        rec = su.rs.recs[(j, 0)]
+        rec, delay, clock = su.rs.recs[(j, 0)], su.gm.delay[j], su.clocks[j]
         starts = np.arange(rec.n_samples // n, dtype=np.int64) * n
-        got = fx.rotate_runs(rec, su.gm.delay[j], su.clocks[j], starts, n)
-        want = np.stack([fx.residual(rec, su.gm.delay[j], su.clocks[j], int(s), n)
-                         for s in starts])
+        want = np.stack([fx.residual(rec, delay, clock, int(s), n) for s in starts])
         x = np.abs(np.stack([rec.samples(int(s), n) for s in starts]))
-        tol = fx.tolerance(rec, su.gm.delay[j])
+        tol = fx.tolerance(rec, delay)
         assert tol == fx.ROT_TOL_CYCLES  # a short recording: the base tolerance
-        assert np.all(np.abs(got - want) <= 2 * np.pi * tol * x + 1e-9)
-        exact = np.all((np.abs(got - want) == 0).reshape(-1, fx.ROT_SUB), axis=1)
-        if su.clocks[j].jump_kind:  # the sub-block across the jump was rotated exactly ...
-            assert 1 <= exact.sum()
-        # ... and only sub-blocks across a kink: the jump, delay-polynomial interval ends
-        assert exact.sum() <= 2 * (1 + math.ceil(rec.n_samples / rec.sample_rate_hz))
+        cuts = fx.kinks(rec, delay, clock, fx.nco_from_meta(rec.glob["rings:nco"]), 0,
+                        rec.n_samples)
+        seconds = rec.n_samples / rec.sample_rate_hz
+        # the NCO's 1 s segments and the a-priori delay's 1 s intervals, and the jump
+        assert math.floor(seconds) - 1 <= cuts.size <= 2 * math.ceil(seconds) + 2
+        raw = (rec.read(0, rec.n_samples), 0)
+        for given in (None, np.zeros(0, dtype=np.int64)):
+            an = fx.anchored(rec, delay, clock, starts, np.full(starts.size, n),
+                             np.arange(starts.size) * n, raw, cuts=given)
+            got = np.empty((starts.size, n), dtype=complex)
+            fx.rotate_into(an, raw, got)
+            assert np.all(np.abs(got - want) <= 2 * np.pi * tol * x + 1e-9)
+            if given is None:  # cut at the kinks: no block needed the fallback
+                assert an.fix.shape[0] == 0
+            else:  # only blocks across a kink failed their check and were re-anchored
+                f = an.fix_idx >= 0
+                assert f.any()
+                lo, hi = an.bs[f][:, None], (an.bs + an.bl)[f][:, None]
+                assert np.all(np.any((cuts[None, :] > lo) & (cuts[None, :] < hi), axis=1))
+        if clock.jump_kind:
+            g_jump = (clock.jump_t_s - float(rec.glob["rings:time"]["start_s"])) * \
+                rec.sample_rate_hz
+            assert np.any(np.abs(cuts - g_jump) <= 1)
+
+
+def test_rotation_blocks_cover_the_runs_once_and_never_straddle_a_cut():
+    """blocks(): every sample of every run in exactly one block, in order, no block longer
+    than asked or across a cut, the output positions following the samples."""
+    from rings_payload.correlator.rotation import blocks
+
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        n, runs = int(rng.integers(1, 50)), int(rng.integers(1, 6))
+        starts = np.cumsum(rng.integers(max(n - 2, 1), n + 3, runs))
+        dest = np.arange(runs) * n
+        cuts = np.unique(rng.integers(0, starts[-1] + n + 5, rng.integers(0, 8)))
+        size = int(rng.integers(1, 20))
+        bs, bl, bd = blocks(starts, np.full(runs, n), dest, size, cuts)
+        want = np.concatenate([np.arange(s, s + n) for s in starts])
+        got = np.concatenate([np.arange(s, s + m) for s, m in zip(bs, bl, strict=True)])
+        assert np.array_equal(got, want)
+        assert np.all((bl >= 1) & (bl <= size)) and np.all(np.diff(bd) > 0)
+        run = np.searchsorted(np.arange(1, runs + 1) * n, np.cumsum(bl) - bl, side="right")
+        assert np.array_equal(bd, dest[run] + bs - starts[run])
+        assert not np.any((cuts[None, :] > bs[:, None]) & (cuts[None, :] < (bs + bl)[:, None]))
 
 
 @pytest.mark.parametrize("lb", [1, 15, 16, 1000, 1024])

@@ -60,7 +60,7 @@ from ..errors import RecordingError
 from ..receiver import nco_from_meta
 from ..recording.sigmf_io import DATATYPES, verify_sha512
 from .pipeline import _setup, gather
-from .rotation import anchored, rotate_into, tolerance
+from .rotation import anchored, kinks, rotate_into, tolerance
 from .tonephase import file_at, global_at
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
@@ -347,20 +347,24 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
         return cnt, np.zeros(aps.size)
     acc = rot.accumulator(aps.size, n)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
-    (nco1, nco2), (tol1, tol2) = rot.ncos, rot.tols
     raw1 = rot.read(0, r1, int(i1.min()), int(i1.max()) + n - int(i1.min()))
     raw2 = rot.read(1, r2, int(i2.min()), int(i2.max()) + n - int(i2.min()))
-    an1 = anchored(r1, gm.delay[0], su.clocks[0], i1, n, raw1, nco=nco1, tol=tol1)
-    an2 = anchored(r2, gm.delay[1], su.clocks[1], i2, n, raw2, nco=nco2, tol=tol2)
-    # batches of ~32k samples per station: rotation, FFT and cross spectrum in cache
+    # the rotation in blocks of each segment cut at the phase model's kinks (so the numbers
+    # do not depend on how the APs are chunked); batches of ~32k samples per station:
+    # rotation, FFT and cross spectrum in cache
     B = max(1, BATCH_SAMPLES // n)
+    rows = np.arange(i1.size) * n
+    an1, an2 = (anchored(r, gm.delay[j], su.clocks[j], i, np.full(i.size, n), rows, raw,
+                         nco=rot.ncos[j], tol=rot.tols[j], cuts=rot.cuts[j])
+                for j, (r, i, raw) in enumerate(((r1, i1, raw1), (r2, i2, raw2))))
     buf1 = np.empty((min(B, i1.size), n), dtype=np.complex128)
     buf2 = np.empty_like(buf1)
     for b0 in range(0, i1.size, B):
         sl = slice(b0, min(b0 + B, i1.size))
         z1, z2 = buf1[: sl.stop - b0], buf2[: sl.stop - b0]
-        rotate_into(an1, raw1, z1, sl)
-        rotate_into(an2, raw2, z2, sl)
+        for an, raw, z in ((an1, raw1, z1), (an2, raw2, z2)):
+            k0, k1 = np.searchsorted(an.bd, (b0 * n, sl.stop * n))
+            rotate_into(an, raw, z, slice(int(k0), int(k1)), b0 * n)
         Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
         _cross_acc(Z1, Z2, delta[sl], ap[sl], acc)
@@ -375,10 +379,12 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
 @dataclass
 class _Shared:
     """What every chunk of a task shares: the two recordings' parsed NCO models, their
-    fringe rotation tolerances (:func:`.rotation.tolerance`) and a read buffer each."""
+    fringe rotation tolerances (:func:`.rotation.tolerance`) and kinks
+    (:func:`.rotation.kinks`), and a read buffer each."""
 
     ncos: tuple
     tols: tuple
+    cuts: tuple
     bufs: list
     acc: np.ndarray | None = None
 
@@ -401,8 +407,10 @@ class _Shared:
 
 def _rotation_setup(su, k: int) -> _Shared:
     recs = (su.rs.recs[(0, k)], su.rs.recs[(1, k)])
-    return _Shared(tuple(nco_from_meta(r.glob["rings:nco"]) for r in recs),
-                   tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)), [None, None])
+    ncos = tuple(nco_from_meta(r.glob["rings:nco"]) for r in recs)
+    return _Shared(ncos, tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)),
+                   tuple(kinks(r, su.gm.delay[j], su.clocks[j], ncos[j], 0, r.n_samples)
+                         for j, r in enumerate(recs)), [None, None])
 
 
 def ap_task(task: dict):

@@ -26,8 +26,8 @@ from numba import njit
 
 from ..geometry.delaypoly import cycles_at
 from ..phasor import (
+    OFFSETS,
     ROW,
-    anchor_offsets,
     chains_mul,
     check_tolerance,
     fit_block,
@@ -35,7 +35,7 @@ from ..phasor import (
     rows_mul,
 )
 from ..receiver import nco_from_meta
-from .tonephase import global_at
+from .tonephase import file_at, global_at
 
 ROT_BLOCK = 1024  # samples between exact anchors of the fringe rotation
 ROT_SUB = 128  # anchors of a block that fails its check: sub-blocks, so that only the one
@@ -55,40 +55,82 @@ def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
 
 
 @njit(cache=True)
-def _check(c_anch, n, L, tol, bad):
-    """``bad[a, b]``: block ``b`` of run ``a`` (``L`` samples, the last one of a run shorter)
-    fails its anchor check at ``tol / 2``."""
-    for a in range(c_anch.shape[0]):
-        for b in range(c_anch.shape[1]):
-            bad[a, b] = not fit_block(c_anch[a, b], min(L, n - b * L), 0.5 * tol)[0]
+def _check(c_anch, bl, tol, bad):
+    """``bad[i]``: block ``i`` (``bl[i]`` samples, anchors ``c_anch[i]``) fails its anchor
+    check at ``tol / 2``."""
+    for i in range(bl.size):
+        bad[i] = not fit_block(c_anch[i], max(bl[i] - 1, 1), 0.5 * tol)[0]
 
 
 @njit(cache=True)
-def _rotate_rows(raw, starts, n, L, c_anch, tol, out, fix_idx, fix):
-    """Row ``a`` of ``out``: the ``n`` samples of file index ``starts[a]`` on (``raw``: the
-    interleaved components), rotated by the phase anchored in ``c_anch[a]`` (blocks x 6),
-    except blocks with ``fix_idx[a, b] >= 0``, which failed their check (:func:`_check`)
-    and are copied from that row of ``fix``.  The quadratic through the anchors meets
-    them within ``tol / 2``; the other half goes to the recursion: where the quadratic term
-    stays below it over the block it is dropped (a linear phase), else where the
+def _rotate_blocks(raw, bs, bl, bd, c_anch, tol, outf, fix_idx, fix):
+    """Block ``i``: the ``bl[i]`` samples from file index ``bs[i]`` (``raw``: the
+    interleaved components, from the caller's ``s0`` on: ``bs`` relative to it) into the
+    complex samples of ``outf`` (interleaved float64) from ``bd[i]``, rotated by the phase
+    anchored in ``c_anch[i]`` -- or, if ``fix_idx[i] >= 0`` (a block that failed its check,
+    :func:`_check`), copied from that row of ``fix``.  The quadratic through the anchors
+    meets them within ``tol / 2``; the other half goes to the recursion: where the quadratic
+    term stays below it over the block it is dropped (a linear phase), else where the
     row-phasor cross term does (:func:`rings_payload.phasor.rows_error`)
     :func:`~rings_payload.phasor.rows_mul` runs, else the exact quadratic chains."""
     col = np.empty((2, ROW))
-    outf = out.reshape(-1).view(np.float64)
-    for a in range(starts.size):
-        for b in range(c_anch.shape[1]):
-            s = b * L
-            lb = min(L, n - s)
-            if fix_idx[a, b] >= 0:
-                out[a, s: s + lb] = fix[fix_idx[a, b], :lb]
-                continue
-            _, c0, beta, alpha = fit_block(c_anch[a, b], lb, 0.5 * tol)  # passed _check
-            if abs(alpha) * lb * lb <= 0.5 * tol:
-                alpha = 0.0
-            if rows_error(alpha, lb) <= 0.5 * tol:
-                rows_mul(raw, starts[a] + s, outf, a * n + s, lb, c0, beta, alpha, col)
-            else:
-                chains_mul(raw, starts[a] + s, out[a], s, lb, c0, beta, alpha)
+    out = outf.view(np.complex128)
+    for i in range(bl.size):
+        lb, d = bl[i], bd[i]
+        if fix_idx[i] >= 0:
+            out[d: d + lb] = fix[fix_idx[i], :lb]
+            continue
+        _, c0, beta, alpha = fit_block(c_anch[i], max(lb - 1, 1), 0.5 * tol)  # passed _check
+        if abs(alpha) * lb * lb <= 0.5 * tol:
+            alpha = 0.0
+        if rows_error(alpha, lb) <= 0.5 * tol:
+            rows_mul(raw, bs[i], outf, d, lb, c0, beta, alpha, col)
+        else:
+            chains_mul(raw, bs[i], out, d, lb, c0, beta, alpha)
+
+
+def blocks(starts, lengths, dest, block: int = ROT_BLOCK, cuts=None):
+    """Runs (``lengths[r]`` file samples from ``starts[r]``, to the output position
+    ``dest[r]``) cut at the file indices ``cuts`` (sorted; a block then starts there) and in
+    blocks of at most ``block`` samples: ``(start, length, dest)`` of each block, in run
+    order."""
+    starts, lengths, dest = (np.asarray(x, dtype=np.int64) for x in (starts, lengths, dest))
+    if cuts is not None and len(cuts):
+        cuts = np.asarray(cuts, dtype=np.int64)
+        lo = np.searchsorted(cuts, starts, side="right")  # the cuts inside run r:
+        hi = np.searchsorted(cuts, starts + lengths, side="left")  # cuts[lo[r]:hi[r]]
+        npc = 1 + hi - lo  # pieces per run
+        run = np.repeat(np.arange(starts.size), npc)
+        k = np.arange(run.size) - np.repeat(np.cumsum(npc) - npc, npc)  # piece in its run
+        j = lo[run] + k  # piece k of run r spans cuts[j - 1] .. cuts[j] (or the run's ends)
+        a = np.where(k == 0, starts[run], cuts[np.clip(j - 1, 0, cuts.size - 1)])
+        b = np.where(k == npc[run] - 1, starts[run] + lengths[run],
+                     cuts[np.clip(j, 0, cuts.size - 1)])
+        starts, lengths, dest = a, b - a, dest[run] + a - starts[run]
+    nb = -(-lengths // block)
+    run = np.repeat(np.arange(starts.size), nb)
+    k = np.arange(run.size) - np.repeat(np.cumsum(nb) - nb, nb)  # block within its run
+    off = k * block
+    return starts[run] + off, np.minimum(block, lengths[run] - off), dest[run] + off
+
+
+def kinks(rec, delay, clock, nco, i0: int, i1: int) -> np.ndarray:
+    """File indices in ``(i0, i1)`` at which the rotation phase's model starts a new piece
+    (the a-priori delay's next interval, the NCO model's next segment, a clock jump the
+    ground fitted): blocks are cut there, so that none fails its anchor check for a kink
+    known in advance.  Each is the first sample at or after the break."""
+    fs = rec.sample_rate_hz
+    t_start = float(rec.glob["rings:time"]["start_s"])
+    T0, T1 = (t_start + float(global_at(rec, [i])[0]) / fs for i in (i0, max(i1 - 1, i0)))
+    x0 = float(np.broadcast_to(clock(T0), ()))
+    t_delay = delay.breaks_s(T0 - x0 - 1.0, T1 - x0 + 1.0)  # true times
+    T = [nco.breaks_s(T0, T1), t_delay + np.broadcast_to(clock(t_delay), t_delay.shape)]
+    if getattr(clock, "jump_kind", ""):
+        T.append(np.array([clock.jump_t_s]))
+    T = np.concatenate(T)
+    g = np.ceil((T[(T > T0) & (T < T1)] - t_start) * fs).astype(np.int64)
+    i = file_at(rec, g)
+    return np.unique(i[(i > i0) & (i < i1)])
 
 
 def tolerance(rec, delay) -> float:
@@ -123,16 +165,18 @@ def residual(rec, delay, clock, start: int, count: int, w0: float = 0.0,
                   np.arange(start, start + count, dtype=np.int64), w0, t_ev, nco)
 
 
-def anchor_cycles(rec, delay, clock, file_starts: np.ndarray, n: int, w0: float = 0.0,
-                  t_ev: float = 0.0, nco=None, block: int = ROT_BLOCK) -> np.ndarray:
-    """The rotation phase (cycles, any whole-cycle offset) ``(runs, blocks, 6)`` at the
-    anchors of each run of ``n`` file samples from ``file_starts`` cut in blocks of
-    ``block``; a real file position ``p`` is at global index ``global_at(floor p) + frac
-    p``."""
-    file_starts = np.asarray(file_starts, dtype=np.int64)
+def anchor_cycles(rec, delay, clock, bs, bl, w0: float = 0.0, t_ev: float = 0.0,
+                  nco=None) -> np.ndarray:
+    """The rotation phase (cycles, any whole-cycle offset) ``(blocks, 6)`` at the anchors
+    :data:`~rings_payload.phasor.OFFSETS` ``x (bl - 1)`` (the first and the last sample of
+    a block are anchors, so a block that ends at a kink is fitted on its side of it; one
+    sample: ``x 1``) of the blocks of ``bl`` file samples from ``bs``; a real file position
+    ``p`` is at global index ``global_at(floor p) + frac p``."""
+    bs, bl = np.asarray(bs, dtype=np.int64), np.asarray(bl, dtype=np.int64)
     nco = nco or nco_from_meta(rec.glob["rings:nco"])
-    offs = anchor_offsets(n, block)
-    p = (file_starts[:, None, None] + offs[None]).ravel()
+    offs = OFFSETS[None, :] * np.maximum(bl - 1, 1)[:, None]  # the block's own samples
+    offs[:, 1] = 1.0
+    p = (bs[:, None] + offs).ravel()
     ip = np.minimum(np.floor(p).astype(np.int64), rec.n_samples - 1)
     g = global_at(rec, ip) + (p - ip)
     T = float(rec.glob["rings:time"]["start_s"]) + g / rec.sample_rate_hz
@@ -140,79 +184,85 @@ def anchor_cycles(rec, delay, clock, file_starts: np.ndarray, n: int, w0: float 
     f = float(rec.glob["rings:sky_freq_hz"])
     th = T - xh
     c = nco.cycles(T) + delay.cycles(f, th) + f * xh - w0 * (th - t_ev) / (2.0 * math.pi)
-    return c.reshape(file_starts.size, offs.shape[0], 6)
+    return c.reshape(bs.size, 6)
 
 
 @dataclass
 class Anchored:
-    """What the rotation of a set of runs (``n`` file samples from each of ``file_starts``)
-    needs besides their samples: the anchors ``c`` (``(runs, blocks, 6)``, from
-    :func:`anchor_cycles`), the check tolerance ``tol``, and the blocks that fail their
-    check already rotated: ``fix[fix_idx[a, b]]`` for block ``b`` of run ``a`` (``-1``: none)."""
+    """What the rotation of a set of blocks needs besides their samples: the blocks
+    (file start ``bs``, length ``bl``, output position ``bd``; from :func:`blocks`), their
+    anchors ``c`` (``(blocks, 6)``, :func:`anchor_cycles`), the check tolerance ``tol``, and
+    the blocks that fail their check already rotated: ``fix[fix_idx[i]]`` (``-1``: none)."""
 
-    file_starts: np.ndarray
-    n: int
+    bs: np.ndarray
+    bl: np.ndarray
+    bd: np.ndarray
     c: np.ndarray
     tol: float
     fix_idx: np.ndarray
     fix: np.ndarray
 
 
-def _fixups(rec, delay, clock, starts, n, c, L, tol, raw, s0, w0, t_ev, nco):
-    """``(fix_idx, fix)`` for runs anchored every ``L`` (``c``): the blocks failing their
-    check are re-anchored every :data:`ROT_SUB` samples (the same recursion, one call for
-    all of them), and the sub-blocks failing theirs rotated sample by sample (one call)."""
-    bad = np.zeros(c.shape[:2], dtype=np.bool_)
-    _check(c, n, L, tol, bad)
-    fix_idx = np.full(bad.shape, -1, dtype=np.int64)
-    ra, rb = np.nonzero(bad)
-    fix = np.zeros((ra.size, L), dtype=np.complex128)
-    if ra.size == 0:
+def _fixups(rec, delay, clock, bs, bl, c, L, tol, raw, s0, w0, t_ev, nco):
+    """``(fix_idx, fix)`` for blocks of at most ``L`` samples anchored in ``c``: the blocks
+    failing their check are re-anchored every :data:`ROT_SUB` samples (the same recursion,
+    one call for all of them), and the sub-blocks failing theirs rotated sample by sample
+    (one call)."""
+    bad = np.zeros(bl.size, dtype=np.bool_)
+    _check(c, bl, tol, bad)
+    fix_idx = np.full(bl.size, -1, dtype=np.int64)
+    sel = np.flatnonzero(bad)
+    fix = np.zeros((sel.size, L), dtype=np.complex128)
+    if sel.size == 0:
         return fix_idx, fix
-    fix_idx[ra, rb] = np.arange(ra.size)
-    lb = np.minimum(L, n - rb * L)
-    bs = starts[ra] + rb * L  # the failed blocks' file starts
+    fix_idx[sel] = np.arange(sel.size)
+    fs, fl = bs[sel], bl[sel]
     if L <= ROT_SUB:  # sample by sample
-        rows = np.repeat(np.arange(ra.size), lb)
-        pos = np.arange(lb.sum()) - np.repeat(np.cumsum(lb) - lb, lb)
-        idx = bs[rows] + pos
+        rows = np.repeat(np.arange(sel.size), fl)
+        pos = np.arange(fl.sum()) - np.repeat(np.cumsum(fl) - fl, fl)
+        idx = fs[rows] + pos
         comp = raw[2 * (idx - s0)[:, None] + np.arange(2)].astype(np.float64)
         fix[rows, pos] = _exact(rec, delay, clock, comp[:, 0] + 1j * comp[:, 1], idx, w0,
                                 t_ev, nco)
         return fix_idx, fix
-    for m in np.unique(lb):  # one length (all but the short last block of a run)
-        sel = np.flatnonzero(lb == m)
-        m = int(m)
-        c_sub = anchor_cycles(rec, delay, clock, bs[sel], m, w0, t_ev, nco, ROT_SUB)
-        sub_idx, sub_fix = _fixups(rec, delay, clock, bs[sel], m, c_sub, ROT_SUB, tol, raw,
-                                   s0, w0, t_ev, nco)
-        tmp = np.empty((sel.size, m), dtype=np.complex128)
-        _rotate_rows(raw, bs[sel] - s0, m, ROT_SUB, c_sub, tol, tmp, sub_idx, sub_fix)
-        fix[sel, :m] = tmp
+    ss, sl, sd = blocks(fs, fl, np.arange(sel.size) * L, ROT_SUB)
+    c_sub = anchor_cycles(rec, delay, clock, ss, sl, w0, t_ev, nco)
+    sub_idx, sub_fix = _fixups(rec, delay, clock, ss, sl, c_sub, ROT_SUB, tol, raw, s0, w0,
+                               t_ev, nco)
+    _rotate_blocks(raw, ss - s0, sl, sd, c_sub, tol, fix.reshape(-1).view(np.float64),
+                   sub_idx, sub_fix)
     return fix_idx, fix
 
 
-def anchored(rec, delay, clock, file_starts, n: int, raw, w0: float = 0.0, t_ev: float = 0.0,
-             nco=None, tol: float | None = None) -> Anchored:
-    """The :class:`Anchored` of the runs ``file_starts[a] .. + n``; ``raw = (components,
-    s0)``: the file's samples from ``s0`` on, covering the runs; ``tol``:
-    :func:`tolerance`, if the caller has it."""
-    file_starts = np.asarray(file_starts, dtype=np.int64)
+def anchored(rec, delay, clock, starts, lengths, dest, raw, w0: float = 0.0,
+             t_ev: float = 0.0, nco=None, tol: float | None = None,
+             cuts: np.ndarray | None = None) -> Anchored:
+    """The :class:`Anchored` of the runs of ``lengths[r]`` file samples from ``starts[r]``
+    (rotated to ``dest[r]``), in :func:`blocks` cut at the model's :func:`kinks`; ``raw =
+    (components, s0)``: the file's samples from ``s0`` on, covering the runs; ``tol``:
+    :func:`tolerance` and ``cuts``: :func:`kinks` (over the runs at least), if the caller
+    has them."""
+    starts, lengths = np.asarray(starts, dtype=np.int64), np.asarray(lengths, dtype=np.int64)
     nco = nco or nco_from_meta(rec.glob["rings:nco"])
     tol = tolerance(rec, delay) if tol is None else tol
-    c = anchor_cycles(rec, delay, clock, file_starts, n, w0, t_ev, nco)
-    fix_idx, fix = _fixups(rec, delay, clock, file_starts, n, c, ROT_BLOCK, tol, raw[0],
-                           raw[1], w0, t_ev, nco)
-    return Anchored(file_starts, n, c, tol, fix_idx, fix)
+    if cuts is None:
+        cuts = kinks(rec, delay, clock, nco, int(starts.min()), int((starts + lengths).max()))
+    bs, bl, bd = blocks(starts, lengths, dest, ROT_BLOCK, cuts)
+    c = anchor_cycles(rec, delay, clock, bs, bl, w0, t_ev, nco)
+    fix_idx, fix = _fixups(rec, delay, clock, bs, bl, c, ROT_BLOCK, tol, raw[0], raw[1], w0,
+                           t_ev, nco)
+    return Anchored(bs, bl, bd, c, tol, fix_idx, fix)
 
 
-def rotate_into(anch: Anchored, raw, out: np.ndarray, rows=slice(None)) -> None:
-    """``out[i]`` = the rotated samples of run ``rows[i]`` of ``anch`` (``raw = (components,
-    s0)`` as for :func:`anchored`)."""
-    starts = anch.file_starts[rows]
-    if starts.size:
-        _rotate_rows(raw[0], starts - raw[1], anch.n, ROT_BLOCK, anch.c[rows], anch.tol, out,
-                     anch.fix_idx[rows], anch.fix)
+def rotate_into(anch: Anchored, raw, out: np.ndarray, sel=slice(None), d0: int = 0) -> None:
+    """The blocks ``sel`` of ``anch`` rotated into the flat complex ``out`` (C-contiguous,
+    any shape) at their positions less ``d0``; ``raw = (components, s0)`` as for
+    :func:`anchored`."""
+    bs = anch.bs[sel]
+    if bs.size:
+        _rotate_blocks(raw[0], bs - raw[1], anch.bl[sel], anch.bd[sel] - d0, anch.c[sel],
+                       anch.tol, out.reshape(-1).view(np.float64), anch.fix_idx[sel],
+                       anch.fix)
 
 
 def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
@@ -224,5 +274,7 @@ def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
     if file_starts.size:
         s0 = int(file_starts.min())
         raw = (rec.read(s0, int(file_starts.max()) + n - s0), s0)
-        rotate_into(anchored(rec, delay, clock, file_starts, n, raw, w0, t_ev, nco), raw, out)
+        an = anchored(rec, delay, clock, file_starts, np.full(file_starts.size, n),
+                      np.arange(file_starts.size) * n, raw, w0, t_ev, nco)
+        rotate_into(an, raw, out)
     return out

@@ -46,6 +46,14 @@ class DelayPolynomial:
     def t_hi_s(self) -> float:
         return self.t_lo_s + self.h_s * len(self.tau0_s)
 
+    def breaks_s(self, t0_s: float, t1_s: float) -> np.ndarray:
+        """The interval boundaries ``t_lo_s + i h_s`` inside ``(t0_s, t1_s)``: where the
+        model's derivatives may jump (each interval is its own series)."""
+        i = np.arange(math.floor((t0_s - self.t_lo_s) / self.h_s) + 1,
+                      math.ceil((t1_s - self.t_lo_s) / self.h_s))
+        i = i[(i > 0) & (i < len(self.tau0_s))]
+        return self.t_lo_s + i * self.h_s
+
     @classmethod
     def fit(cls, func: Callable[[np.ndarray], np.ndarray], t_lo_s: float, t_hi_s: float,
             h_s: float = 1.0, degree: int = 6) -> DelayPolynomial:
