@@ -187,8 +187,8 @@ def test_row_phasor_rotation_meets_its_error_bound(lb, alpha):
 
 @pytest.mark.parametrize("n", [16, 256, 1024, 4096])
 def test_cross_spectrum_kernel_equals_its_formula(n):
-    """The cross-spectrum kernel (fractional-delay phasor by recursion, exact every 256
-    bins, four chains) equals Z1 conj(Z2) exp(-2 pi j f_k delta / f_s) summed per AP row,
+    """The cross-spectrum kernel (fractional-delay phasors by rows, exact every 256 bins)
+    equals Z1 conj(Z2) exp(-2 pi j f_k delta / f_s) summed per AP row,
     with f_k in FFT order, to float64 rounding."""
     from rings_payload.correlator.fx import _cross_acc
 
@@ -197,8 +197,9 @@ def test_cross_spectrum_kernel_equals_its_formula(n):
     Z2 = rng.standard_normal((5, 2 * n)).view(complex)
     delta = rng.uniform(-0.5, 0.5, 5)
     row = np.array([0, 0, 1, 2, 2])
-    V = np.zeros((3, n), dtype=complex)
-    _cross_acc(Z1, Z2, delta, row, V)
+    acc = np.zeros((3, 2, n))
+    _cross_acc(Z1, Z2, delta, row, acc)
+    V = acc[:, 0] + 1j * acc[:, 1]
     W = Z1 * np.conj(Z2) * np.exp(-2j * np.pi * np.fft.fftfreq(n)[None, :] * delta[:, None])
     want = np.stack([W[0] + W[1], W[2], W[3] + W[4]])
     assert np.abs(V - want).max() < 1e-13 * np.abs(want).max()

@@ -66,78 +66,88 @@ from .tonephase import file_at, global_at
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
 
 
-XROW = 16  # bins per row of the cross-spectrum kernel (its column phasors: one table)
+XROW = 16  # bins per row of the fractional-delay phasor table
 XANCHOR = 256  # bins between exact evaluations of the fractional-delay phasor
 
 
-@njit(cache=True)
-def _cross_acc(Z1, Z2, delta, row, V):
-    """``V[row[a], k] += Z1[a, k] conj(Z2[a, k]) exp(-2 pi j f_k delta[a] / f_s)`` (``f_k``
-    in FFT order).  The phase is linear in ``k`` within each half of the spectrum, so the
-    phasor is exactly the product of a row phasor (exact every :data:`XANCHOR` bins, by
-    recursion every :data:`XROW` between) and a column phasor (a table per segment): the
-    products are independent and, every index a non-negative loop variable, vectorised."""
+@njit(cache=True, fastmath={"contract"})
+def _delay_phasors(d, n, pr, pi):
+    """``pr + j pi = exp(j d k_f)`` for the ``n`` bins in FFT order (``k_f = k`` below
+    ``n/2``, ``k - n`` from it): rows of :data:`XROW` bins, each the product of its row
+    phasor (exact every :data:`XANCHOR` bins and at ``n/2``, by recursion between) and the
+    column phasors of the first row.  ``n``: a power of two, at least ``2 XROW``."""
+    b = complex(1.0, 0.0)
+    e = complex(math.cos(d), math.sin(d))
+    for j in range(XROW):
+        pr[j] = b.real
+        pi[j] = b.imag
+        b *= e
+    step = b  # exp(j d XROW)
+    A = complex(1.0, 0.0)
+    for m in range(1, n // XROW):
+        k0 = m * XROW
+        if k0 % XANCHOR == 0 or k0 == n // 2:
+            kk = k0 if k0 < n // 2 else k0 - n
+            A = complex(math.cos(d * kk), math.sin(d * kk))
+        else:
+            A *= step
+        ar, ai = A.real, A.imag
+        for j in range(XROW):
+            pr[k0 + j] = ar * pr[j] - ai * pi[j]
+            pi[k0 + j] = ar * pi[j] + ai * pr[j]
+
+
+@njit(cache=True, fastmath={"contract"})
+def _cross_acc(Z1, Z2, delta, row, acc):
+    """``acc[row[a], 0] + j acc[row[a], 1] += Z1[a] conj(Z2[a]) exp(-2 pi j f_k delta[a] /
+    f_s)`` (``f_k`` in FFT order; ``acc``: float64 ``(rows, 2, n)``, real and imaginary
+    parts apart).  The phasors (:func:`_delay_phasors`) go to a table first; the
+    accumulation is then a flat loop over bins that LLVM vectorises, the planar sums
+    sparing it the shuffles of interleaved stores."""
     nap, n = Z1.shape
-    if n < 2 * XROW:  # short spectra: every phasor evaluated
-        for a in range(nap):
-            d = -2.0 * math.pi * delta[a] / n
-            for k in range(n):
-                kk = k if k < n // 2 else k - n
-                V[row[a], k] += Z1[a, k] * Z2[a, k].conjugate() * complex(
-                    math.cos(d * kk), math.sin(d * kk))
-        return
-    col = np.empty((2, XROW))
-    cre, cim = col[0], col[1]
+    pr = np.empty(n)
+    pi = np.empty(n)
     for a in range(nap):
         d = -2.0 * math.pi * delta[a] / n  # radians per bin
-        b = complex(1.0, 0.0)
-        e = complex(math.cos(d), math.sin(d))
-        for j in range(XROW):
-            cre[j] = b.real
-            cim[j] = b.imag
-            b *= e
-        step = complex(math.cos(d * XROW), math.sin(d * XROW))
+        if n >= 2 * XROW:
+            _delay_phasors(d, n, pr, pi)
+        else:  # short spectra: every phasor evaluated
+            for k in range(n):
+                kk = k if k < n // 2 else k - n
+                pr[k], pi[k] = math.cos(d * kk), math.sin(d * kk)
         z1 = Z1[a].view(np.float64)
         z2 = Z2[a].view(np.float64)
-        v = V[row[a]].view(np.float64)
-        for ia in range(-(-n // XANCHOR)):  # (not a stepped range: its sign is unknown to
-            k0 = ia * XANCHOR  # LLVM, and a possibly negative index stops the vectoriser)
-            kk = k0 if k0 < n // 2 else k0 - n  # anchors never straddle n/2 (n/2 is a
-            A = complex(math.cos(d * kk), math.sin(d * kk))  # multiple of XROW)
-            for m in range(min(XANCHOR, n - k0) // XROW):
-                o = 2 * (k0 + XROW * m)
-                ar, ai = A.real, A.imag
-                for j in range(XROW):
-                    pr = ar * cre[j] - ai * cim[j]
-                    pi = ar * cim[j] + ai * cre[j]
-                    x1r, x1i = z1[o + 2 * j], z1[o + 2 * j + 1]
-                    x2r, x2i = z2[o + 2 * j], z2[o + 2 * j + 1]
-                    cr = x1r * x2r + x1i * x2i
-                    ci = x1i * x2r - x1r * x2i
-                    v[o + 2 * j] += cr * pr - ci * pi
-                    v[o + 2 * j + 1] += cr * pi + ci * pr
-                A *= step
-                if k0 + XROW * (m + 1) == n // 2:  # the second half starts at f = -f_s / 2
-                    A = complex(math.cos(-d * (n // 2)), math.sin(-d * (n // 2)))
+        vr, vi = acc[row[a], 0], acc[row[a], 1]
+        for k in range(n):
+            x1r, x1i = z1[2 * k], z1[2 * k + 1]
+            x2r, x2i = z2[2 * k], z2[2 * k + 1]
+            cr = x1r * x2r + x1i * x2i
+            ci = x1i * x2r - x1r * x2i
+            vr[k] += cr * pr[k] - ci * pi[k]
+            vi[k] += cr * pi[k] + ci * pr[k]
 
 
 @njit(cache=True)
 def _finish_aps(acc, cnt, g, Vc, power, V):
-    """Per AP row ``a`` of ``acc`` (segment sums, float64): the mean into ``V`` (single
-    precision; rows with no segment left at 0), its ``g`` adjacent bins summed (``Vc[a, i]
-    = sum_l mean[a, g i + l]``, the fringe search's coarse spectrum) and ``power[k] +=
-    |mean[a, k]|^2``: one pass over the chunk while it is in cache."""
+    """Per AP row ``a`` of ``acc`` (segment sums, float64, :func:`_cross_acc`'s layout):
+    the mean into ``V`` (single precision; rows with no segment left at 0), its ``g``
+    adjacent bins summed (``Vc[a, i] = sum_l mean[a, g i + l]``, the fringe search's coarse
+    spectrum) and ``power[k] += |mean[a, k]|^2``: one pass over the chunk while it is in
+    cache."""
     for a in range(acc.shape[0]):
         s = 1.0 / cnt[a] if cnt[a] > 0 else 0.0
+        vr, vi = acc[a, 0], acc[a, 1]
         for i in range(Vc.shape[1]):
-            c = 0j
+            cr = 0.0
+            ci = 0.0
             for l in range(g):
                 k = g * i + l
-                v = acc[a, k] * s
-                V[a, k] = v
-                c += v
-                power[k] += v.real * v.real + v.imag * v.imag
-            Vc[a, i] = c
+                xr, xi = vr[k] * s, vi[k] * s
+                V[a, k] = complex(xr, xi)
+                cr += xr
+                ci += xi
+                power[k] += xr * xr + xi * xi
+            Vc[a, i] = complex(cr, ci)
 
 
 @njit(cache=True)
@@ -389,10 +399,10 @@ class _Shared:
     acc: np.ndarray | None = None
 
     def accumulator(self, rows: int, n: int) -> np.ndarray:
-        """A zeroed float64 ``(rows, n)`` cross-spectrum accumulator, the same memory for
-        every chunk (it stays in cache)."""
-        if self.acc is None or self.acc.shape[0] < rows or self.acc.shape[1] != n:
-            self.acc = np.empty((rows, n), dtype=np.complex128)
+        """A zeroed float64 ``(rows, 2, n)`` cross-spectrum accumulator (real, imaginary),
+        the same memory for every chunk (it stays in cache)."""
+        if self.acc is None or self.acc.shape[0] < rows or self.acc.shape[2] != n:
+            self.acc = np.empty((rows, 2, n))
         a = self.acc[:rows]
         a[:] = 0
         return a

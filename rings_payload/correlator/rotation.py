@@ -62,7 +62,7 @@ def _check(c_anch, bl, tol, bad):
         bad[i] = not fit_block(c_anch[i], max(bl[i] - 1, 1), 0.5 * tol)[0]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _rotate_blocks(raw, bs, bl, bd, c_anch, tol, outf, fix_idx, fix):
     """Block ``i``: the ``bl[i]`` samples from file index ``bs[i]`` (``raw``: the
     interleaved components, from the caller's ``s0`` on: ``bs`` relative to it) into the
