@@ -38,8 +38,9 @@ clock estimate):
    the final lag peak ``+/-N/(2 f_s)``, and the fringe-rate search ``+/-1/(2 S N / f_s)``.
 
 The measured differential delay is ``t1c - t2c - tau_r``.  Segments touching lost data are
-skipped, APs with none left too.  Memory: a task holds its APs' segments (``aps_per_task x
-S x N`` samples per station); the result holds ``n_ap x N`` visibilities.
+skipped, APs with none left too.  Memory: a chunk holds its APs' samples as recorded
+(``aps_per_task x S x N`` per station) and their sums in double precision; the result holds
+``n_ap x N`` single-precision visibilities (8 bytes each, as DiFX writes them).
 
 Validated (tests/test_fx.py) with the fast receiver, a 100 kHz channel and ~20 ksym/s
 telemetry: noiseless, the residual is recovered to a few ns out of ~160 ns; with noise the
@@ -64,6 +65,7 @@ from .rotation import anchored, kinks, rotate_into, tolerance
 from .tonephase import file_at, global_at
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
+CHUNK_SAMPLES = 1 << 19  # per station and chunk of APs: one read, one rotation plan
 
 
 XROW = 16  # bins per row of the fractional-delay phasor table
@@ -151,16 +153,12 @@ def _finish_aps(acc, cnt, g, Vc, power, V):
 
 
 @njit(cache=True)
-def _argmax_abs2(G):
-    """``(row, col)`` of the largest ``|G|^2`` (a complex64 grid, first one on ties)."""
-    best, bi, bj = -1.0, 0, 0
-    for i in range(G.shape[0]):
-        for j in range(G.shape[1]):
-            v = G[i, j]
-            p = v.real * v.real + v.imag * v.imag
-            if p > best:
-                best, bi, bj = p, i, j
-    return bi, bj
+def _abs2(G, out):
+    """``out = |G|^2`` (complex64 in, float32 out; a loop LLVM vectorises)."""
+    g = G.reshape(-1).view(np.float32)
+    o = out.reshape(-1)
+    for i in range(o.size):
+        o[i] = g[2 * i] * g[2 * i] + g[2 * i + 1] * g[2 * i + 1]
 
 
 GRID_BYTES = 1 << 20  # the fringe search's lag x rate grid, a block of lags at a time
@@ -168,21 +166,25 @@ GROUPS = 8  # AP groups whose estimates' scatter gives the formal sigma
 UPSAMPLE = 16  # lag-function interpolation factor of the fringe search
 
 
-def _lag_peak(vm: np.ndarray, fs: float) -> float:
-    """Residual delay ``tau_r`` maximising ``|sum_f V(f) e^{-2 pi j f tau}|``: the lag
-    function (spectrum zero-padded at its ends, 16x interpolated) peaks at ``-tau_r``;
-    parabolic interpolation between its samples."""
-    n = vm.size
-    P = np.zeros(UPSAMPLE * n, dtype=np.complex128)
-    P[: n // 2] = vm[: n // 2]
-    P[-(n - n // 2):] = vm[n // 2:]
-    lag = np.abs(sfft.ifft(P))
-    m = lag.size
-    q = int(np.argmax(lag))
-    a, b, c = lag[q - 1], lag[q], lag[(q + 1) % m]
+def _lag_peak(vm: np.ndarray, fs: float):
+    """Residual delay ``tau_r`` maximising ``|sum_f V(f) e^{-2 pi j f tau}|`` of the spectrum
+    ``vm`` (FFT order; or of each row of a 2-D ``vm``): the lag function (spectrum
+    zero-padded at its ends, 16x interpolated) peaks at ``-tau_r``; parabolic interpolation
+    between its samples."""
+    v = np.atleast_2d(vm)
+    n = v.shape[1]
+    P = np.zeros((v.shape[0], UPSAMPLE * n), dtype=np.complex128)
+    P[:, : n // 2] = v[:, : n // 2]
+    P[:, -(n - n // 2):] = v[:, n // 2:]
+    lag = np.abs(sfft.ifft(P, axis=1, overwrite_x=True))
+    m = lag.shape[1]
+    r = np.arange(lag.shape[0])
+    q = np.argmax(lag, axis=1)
+    a, b, c = lag[r, q - 1], lag[r, q], lag[r, (q + 1) % m]
     den = a - 2 * b + c
-    frac = 0.5 * (a - c) / den if den != 0 else 0.0
-    return -((q if q < m // 2 else q - m) + frac) / (UPSAMPLE * fs)
+    frac = np.where(den != 0, 0.5 * (a - c) / np.where(den != 0, den, 1.0), 0.0)
+    tau = -(np.where(q < m // 2, q, q - m) + frac) / (UPSAMPLE * fs)
+    return tau if np.ndim(vm) == 2 else float(tau[0])
 
 
 def _segment_plan(su, r1, r2, n: int, segs: np.ndarray):
@@ -342,7 +344,8 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
     """The APs ``aps``: their mean cross spectra into ``V`` (``(aps.size, n)``, single
     precision, accumulated in double; rows of APs with no valid segment set to 0), their
     coarse lag spectra (single precision,
-    for the fringe search) into ``lags`` and
+    for the fringe search) into ``lags`` (``(n_lag, aps.size)``: lag-major, as the search
+    reads them) and
     ``sum_a |V_a|^2`` added to ``power``.  Returns the valid segments per AP and the AP
     centres (the mean of their segment centres; 0 where none).  ``rot``: from
     :func:`_rotation_setup`."""
@@ -380,9 +383,9 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
         _cross_acc(Z1, Z2, delta[sl], ap[sl], acc)
     cnt = np.bincount(ap, minlength=aps.size)
     ta = np.bincount(ap, weights=t1c, minlength=aps.size)
-    Vc = np.empty((aps.size, lags.shape[1]), dtype=np.complex128)
+    Vc = np.empty((aps.size, lags.shape[0]), dtype=np.complex128)
     _finish_aps(acc, cnt, _coarse_bins(n), Vc, power, V)
-    lags[:] = sfft.ifft(Vc, axis=1, overwrite_x=True)
+    lags[:] = sfft.ifft(Vc, axis=1, overwrite_x=True).T
     return cnt, ta / np.maximum(cnt, 1)
 
 
@@ -436,7 +439,7 @@ def ap_task(task: dict):
     n, S = _lengths(su.rs.recs[(0, k)].sample_rate_hz, task["ap_s"], task["fft_len"])
     aps = np.asarray(task["aps"], dtype=np.int64)
     V = np.empty((aps.size, n), dtype=np.complex64)
-    lags = np.empty((aps.size, n // _coarse_bins(n)), dtype=np.complex64)
+    lags = np.empty((n // _coarse_bins(n), aps.size), dtype=np.complex64)
     power = np.zeros(n)
     cnt, t = _aps_spectra(su, _rotation_setup(su, k), k, n, S, aps, V, lags, power)
     return V, cnt, t, lags, power
@@ -444,7 +447,8 @@ def ap_task(task: dict):
 
 def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, dt_ap: float):
     """``(tau_r, rate_hz, sigma_s, Vm)``: the residual delay and fringe rate of the
-    visibilities ``V`` (``(n_ap, N)``, FFT order; ``lags`` their coarse lag spectra, ``times`` the
+    visibilities ``V`` (``(n_ap, N)``, FFT order; ``lags`` their coarse lag spectra, ``(n_lag,
+    n_ap)``; ``times`` the
     AP centres), the delay's formal sigma and the rate-stopped mean spectrum.
 
     1. Coarse delay and rate together (DiFX-style fringe search): the lag spectra of the
@@ -463,18 +467,19 @@ def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, d
        groups' own lag peaks divided by ``sqrt(G)``."""
     n_ap, n = V.shape
     m = 1 << int(math.ceil(math.log2(2 * n_ap)))  # rate grid 2x oversampled
-    lags = lags.T  # (lag, AP)
     nb = max(1, min(lags.shape[0], GRID_BYTES // (8 * m)))  # lags per block of the grid
     grid = np.zeros((nb, m), dtype=np.complex64)  # (lag, AP) -> (lag, rate), reused
+    p = np.empty((nb, m), dtype=np.float32)
     best, ir = -1.0, 0
     for l0 in range(0, lags.shape[0], nb):
         g = grid[: min(nb, lags.shape[0] - l0)]
         g[:, :n_ap] = lags[l0: l0 + g.shape[0]]
         g[:, n_ap:] = 0
         G = sfft.fft(g, axis=1, overwrite_x=True)  # g is refilled for the next block
-        i, j = _argmax_abs2(G)
-        if abs(G[i, j]) > best:
-            best, ir = abs(G[i, j]), j
+        _abs2(G, p[: g.shape[0]])
+        q = int(np.argmax(p[: g.shape[0]]))
+        if p.flat[q] > best:
+            best, ir = float(p.flat[q]), q % m
     nu0 = float(sfft.fftfreq(m, dt_ap)[ir])
     tc = float(times.mean())
     groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
@@ -493,7 +498,7 @@ def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, d
     Vg *= np.exp(-2j * np.pi * drate * tg)[:, None]
     Vm = (size @ Vg) / n_ap
     tau_r = _lag_peak(Vm, fs)
-    taus = np.array([_lag_peak(Vg[j], fs) for j in range(len(groups))])
+    taus = _lag_peak(Vg, fs)
     sigma = float(np.std(taus, ddof=1) / math.sqrt(len(groups)))
     return tau_r, nu0 + drate, sigma, Vm
 
@@ -504,9 +509,9 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
                  aps_per_task: int | None = None, progress=None) -> FxResult:
     """FX-correlate one channel in FFT segments of ``fft_len`` samples averaged over
     accumulation periods of ``ap_s``; with ``workers > 0`` or a ``scheduler`` the APs are
-    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial; default: 64
-    serially, and on Dask about four tasks per worker, each task paying for opening the
-    recordings and fitting the clocks, but no fewer than 64 APs).  ``progress``:
+    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial; default:
+    :data:`CHUNK_SAMPLES` per station serially, and on Dask about four tasks per worker,
+    each task paying for opening the recordings and fitting the clocks, but no smaller).  ``progress``:
     a callable told of the station-1 samples correlated (serially: after every chunk; on
     Dask: when the results are in)."""
     if fft_len < 16 or fft_len & (fft_len - 1):
@@ -527,11 +532,12 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
             "clock_window_s": clock_window_s, "clock_order": clock_order}
     dask = bool(scheduler) or workers > 0
     if aps_per_task is None:
-        aps_per_task = max(64, -(-len(aps) // (4 * max(workers, 2)))) if dask else 64
+        serial = max(1, CHUNK_SAMPLES // (S * n))
+        aps_per_task = max(serial, -(-len(aps) // (4 * max(workers, 2)))) if dask else serial
     chunks = [aps[i: i + aps_per_task] for i in range(0, len(aps), aps_per_task)]
     g = _coarse_bins(n)
     V = np.empty((aps.size, n), dtype=np.complex64)
-    lags = np.empty((aps.size, n // g), dtype=np.complex64)
+    lags = np.empty((n // g, aps.size), dtype=np.complex64)
     power = np.zeros(n)
     cnt = np.zeros(aps.size, dtype=np.int64)
     times = np.zeros(aps.size)
@@ -540,7 +546,7 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
                           workers=workers)
         for c, (Vp, cp, tp, lp, pp) in zip(chunks, parts, strict=True):
             sl = slice(int(c[0]), int(c[-1]) + 1)
-            V[sl], cnt[sl], times[sl], lags[sl] = Vp, cp, tp, lp
+            V[sl], cnt[sl], times[sl], lags[:, sl] = Vp, cp, tp, lp
             power += pp
         if progress:
             progress(len(aps) * S * n)
@@ -548,13 +554,13 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
         rot = _rotation_setup(su, k)
         for c in chunks:
             sl = slice(int(c[0]), int(c[-1]) + 1)
-            cnt[sl], times[sl] = _aps_spectra(su, rot, k, n, S, c, V[sl], lags[sl], power)
+            cnt[sl], times[sl] = _aps_spectra(su, rot, k, n, S, c, V[sl], lags[:, sl], power)
             if progress:
                 progress(len(c) * S * n)
     keep = np.flatnonzero(cnt > 0)
     if keep.size and keep[-1] - keep[0] + 1 == keep.size:  # one run (APs lost at the ends
         keep = slice(int(keep[0]), int(keep[-1]) + 1)  # only): views, no copy
-    V, lags, times = V[keep], lags[keep], times[keep]
+    V, lags, times = V[keep], lags[:, keep], times[keep]
     if V.shape[0] < 4:
         raise RecordingError(f"{r1.meta_path}: {V.shape[0]} accumulation periods of {S} x {n} "
                              "samples overlap in both stations; accepted: at least 4")
