@@ -511,9 +511,9 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     accumulation periods of ``ap_s``; with ``workers > 0`` or a ``scheduler`` the APs are
     computed on Dask in chunks of ``aps_per_task`` (same numbers as serial; default:
     :data:`CHUNK_SAMPLES` per station serially, and on Dask about four tasks per worker,
-    each task paying for opening the recordings and fitting the clocks, but no smaller).  ``progress``:
-    a callable told of the station-1 samples correlated (serially: after every chunk; on
-    Dask: when the results are in)."""
+    each task paying for opening the recordings and fitting the clocks, but no smaller).
+    ``progress``: a callable told of the station-1 samples correlated (serially: after
+    every chunk; on Dask: when the results are in)."""
     if fft_len < 16 or fft_len & (fft_len - 1):
         raise ValueError(f"fft_len = {fft_len}; accepted: a power of two, at least 16")
     from ..parallel import map_tasks
