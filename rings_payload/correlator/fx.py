@@ -68,7 +68,8 @@ BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum
 CHUNK_SAMPLES = 1 << 19  # per station and chunk of APs: one read, one rotation plan
 
 
-XROW = 16  # bins per row of the fractional-delay phasor table
+XROW = 32  # bins per row of the fractional-delay phasor table (16 is too short a loop for
+# LLVM to vectorise)
 XANCHOR = 256  # bins between exact evaluations of the fractional-delay phasor
 
 
