@@ -373,12 +373,13 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
                 for j, (r, i, raw) in enumerate(((r1, i1, raw1), (r2, i2, raw2))))
     buf1 = np.empty((min(B, i1.size), n), dtype=np.complex128)
     buf2 = np.empty_like(buf1)
-    for b0 in range(0, i1.size, B):
+    edges = np.minimum(np.arange(0, i1.size + B, B), i1.size) * n  # batch starts (output)
+    k1s, k2s = (np.searchsorted(an.bd, edges).tolist() for an in (an1, an2))
+    for b, b0 in enumerate(range(0, i1.size, B)):
         sl = slice(b0, min(b0 + B, i1.size))
         z1, z2 = buf1[: sl.stop - b0], buf2[: sl.stop - b0]
-        for an, raw, z in ((an1, raw1, z1), (an2, raw2, z2)):
-            k0, k1 = np.searchsorted(an.bd, (b0 * n, sl.stop * n))
-            rotate_into(an, raw, z, slice(int(k0), int(k1)), b0 * n)
+        rotate_into(an1, raw1, z1, k1s[b], k1s[b + 1], b0 * n)
+        rotate_into(an2, raw2, z2, k2s[b], k2s[b + 1], b0 * n)
         Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
         Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
         _cross_acc(Z1, Z2, delta[sl], ap[sl], acc)

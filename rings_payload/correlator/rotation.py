@@ -63,20 +63,21 @@ def _check(c_anch, bl, tol, bad):
 
 
 @njit(cache=True, fastmath={"contract"})
-def _rotate_blocks(raw, bs, bl, bd, c_anch, tol, outf, fix_idx, fix):
-    """Block ``i``: the ``bl[i]`` samples from file index ``bs[i]`` (``raw``: the
-    interleaved components, from the caller's ``s0`` on: ``bs`` relative to it) into the
-    complex samples of ``outf`` (interleaved float64) from ``bd[i]``, rotated by the phase
-    anchored in ``c_anch[i]`` -- or, if ``fix_idx[i] >= 0`` (a block that failed its check,
+def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, c_anch, tol, outf, fix_idx, fix):
+    """Blocks ``k0 .. k1-1``: the ``bl[i]`` samples from file index ``bs[i]`` (``raw``: the
+    interleaved components of the file from ``s0`` on) into the complex samples of ``outf``
+    (interleaved float64) from ``bd[i] - d0``, rotated by the phase anchored in
+    ``c_anch[i]`` -- or, if ``fix_idx[i] >= 0`` (a block that failed its check,
     :func:`_check`), copied from that row of ``fix``.  The quadratic through the anchors
     meets them within ``tol / 2``; the other half goes to the recursion: where the quadratic
     term stays below it over the block it is dropped (a linear phase), else where the
     row-phasor cross term does (:func:`rings_payload.phasor.rows_error`)
-    :func:`~rings_payload.phasor.rows_mul` runs, else the exact quadratic chains."""
+    :func:`~rings_payload.phasor.rows_mul` runs, else the exact quadratic chains.  (FMA
+    contraction only, no reassociation: reproducible on a machine.)"""
     col = np.empty((2, ROW))
     out = outf.view(np.complex128)
-    for i in range(bl.size):
-        lb, d = bl[i], bd[i]
+    for i in range(k0, k1):
+        lb, d = bl[i], bd[i] - d0
         if fix_idx[i] >= 0:
             out[d: d + lb] = fix[fix_idx[i], :lb]
             continue
@@ -84,9 +85,9 @@ def _rotate_blocks(raw, bs, bl, bd, c_anch, tol, outf, fix_idx, fix):
         if abs(alpha) * lb * lb <= 0.5 * tol:
             alpha = 0.0
         if rows_error(alpha, lb) <= 0.5 * tol:
-            rows_mul(raw, bs[i], outf, d, lb, c0, beta, alpha, col)
+            rows_mul(raw, bs[i] - s0, outf, d, lb, c0, beta, alpha, col)
         else:
-            chains_mul(raw, bs[i], out, d, lb, c0, beta, alpha)
+            chains_mul(raw, bs[i] - s0, out, d, lb, c0, beta, alpha)
 
 
 def blocks(starts, lengths, dest, block: int = ROT_BLOCK, cuts=None):
@@ -229,8 +230,8 @@ def _fixups(rec, delay, clock, bs, bl, c, L, tol, raw, s0, w0, t_ev, nco):
     c_sub = anchor_cycles(rec, delay, clock, ss, sl, w0, t_ev, nco)
     sub_idx, sub_fix = _fixups(rec, delay, clock, ss, sl, c_sub, ROT_SUB, tol, raw, s0, w0,
                                t_ev, nco)
-    _rotate_blocks(raw, ss - s0, sl, sd, c_sub, tol, fix.reshape(-1).view(np.float64),
-                   sub_idx, sub_fix)
+    _rotate_blocks(raw, s0, ss, sl, sd, 0, 0, ss.size, c_sub, tol,
+                   fix.reshape(-1).view(np.float64), sub_idx, sub_fix)
     return fix_idx, fix
 
 
@@ -254,15 +255,15 @@ def anchored(rec, delay, clock, starts, lengths, dest, raw, w0: float = 0.0,
     return Anchored(bs, bl, bd, c, tol, fix_idx, fix)
 
 
-def rotate_into(anch: Anchored, raw, out: np.ndarray, sel=slice(None), d0: int = 0) -> None:
-    """The blocks ``sel`` of ``anch`` rotated into the flat complex ``out`` (C-contiguous,
-    any shape) at their positions less ``d0``; ``raw = (components, s0)`` as for
-    :func:`anchored`."""
-    bs = anch.bs[sel]
-    if bs.size:
-        _rotate_blocks(raw[0], bs - raw[1], anch.bl[sel], anch.bd[sel] - d0, anch.c[sel],
-                       anch.tol, out.reshape(-1).view(np.float64), anch.fix_idx[sel],
-                       anch.fix)
+def rotate_into(anch: Anchored, raw, out: np.ndarray, k0: int = 0, k1: int | None = None,
+                d0: int = 0) -> None:
+    """Blocks ``k0 .. k1-1`` of ``anch`` (default: all) rotated into the flat complex
+    ``out`` (C-contiguous, any shape) at their positions less ``d0``; ``raw = (components,
+    s0)`` as for :func:`anchored`."""
+    k1 = anch.bs.size if k1 is None else k1
+    if k1 > k0:
+        _rotate_blocks(raw[0], raw[1], anch.bs, anch.bl, anch.bd, d0, k0, k1, anch.c,
+                       anch.tol, out.reshape(-1).view(np.float64), anch.fix_idx, anch.fix)
 
 
 def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
