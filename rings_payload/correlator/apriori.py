@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..constants import C_M_PER_S
-from ..geometry.delaypoly import DelayPolynomial
+from ..geometry.delaypoly import DelayPolynomial, reception_times
 from ..geometry.lighttime import DelayReference, relative_delay_s
 from ..geometry.orbits import TableEphemeris
 from ..geometry.target import TabulatedTarget
@@ -41,12 +41,12 @@ class GroundModel:
     def t2_of(self, t1_s):
         """Station-2 reception time of the wavefront station 1 received at ``t1_s`` (a float,
         or an array of them)."""
-        t = np.atleast_1d(np.asarray(t1_s, dtype=float))
-        d1 = self.delay[0](t)
-        u = np.zeros_like(t)
-        for _ in range(5):
-            u = self.delay[1](t + u) - d1
-        return float(t[0] + u[0]) if np.ndim(t1_s) == 0 else t + u
+        t = np.ascontiguousarray(np.atleast_1d(np.asarray(t1_s, dtype=float)).ravel())
+        a, b = self.delay
+        out = np.empty(t.size)
+        reception_times(t, a.t_lo_s, a.h_s, a.tau0_s, a.coef, b.t_lo_s, b.h_s, b.tau0_s,
+                        b.coef, 5, out)
+        return float(out[0]) if np.ndim(t1_s) == 0 else out.reshape(np.shape(t1_s))
 
     def delay_rate(self, j: int, t_s: float) -> float:
         return float(self.delay[j](t_s, deriv=1)[0])

@@ -135,22 +135,25 @@ def _finish_aps(acc, cnt, g, Vc, power, V):
     """Per AP row ``a`` of ``acc`` (segment sums, float64, :func:`_cross_acc`'s layout):
     the mean into ``V`` (single precision; rows with no segment left at 0), its ``g``
     adjacent bins summed (``Vc[a, i] = sum_l mean[a, g i + l]``, the fringe search's coarse
-    spectrum) and ``power[k] += |mean[a, k]|^2``: one pass over the chunk while it is in
+    spectrum) and ``power[k] += |mean[a, k]|^2``: flat loops over the chunk while it is in
     cache."""
+    n = acc.shape[2]
     for a in range(acc.shape[0]):
         s = 1.0 / cnt[a] if cnt[a] > 0 else 0.0
         vr, vi = acc[a, 0], acc[a, 1]
+        out = V[a].view(np.float32)
+        for k in range(n):
+            xr, xi = vr[k] * s, vi[k] * s
+            out[2 * k] = xr
+            out[2 * k + 1] = xi
+            power[k] += xr * xr + xi * xi
         for i in range(Vc.shape[1]):
             cr = 0.0
             ci = 0.0
-            for l in range(g):
-                k = g * i + l
-                xr, xi = vr[k] * s, vi[k] * s
-                V[a, k] = complex(xr, xi)
-                cr += xr
-                ci += xi
-                power[k] += xr * xr + xi * xi
-            Vc[a, i] = complex(cr, ci)
+            for m in range(g):
+                cr += vr[g * i + m]
+                ci += vi[g * i + m]
+            Vc[a, i] = complex(cr * s, ci * s)
 
 
 @njit(cache=True)
@@ -385,9 +388,9 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
         _cross_acc(Z1, Z2, delta[sl], ap[sl], acc)
     cnt = np.bincount(ap, minlength=aps.size)
     ta = np.bincount(ap, weights=t1c, minlength=aps.size)
-    Vc = np.empty((aps.size, lags.shape[0]), dtype=np.complex128)
+    Vc = np.empty((aps.size, lags.shape[0]), dtype=np.complex64)
     _finish_aps(acc, cnt, _coarse_bins(n), Vc, power, V)
-    lags[:] = sfft.ifft(Vc, axis=1, overwrite_x=True).T
+    lags[:] = sfft.ifft(Vc, axis=1, overwrite_x=True).T  # single precision, as the search
     return cnt, ta / np.maximum(cnt, 1)
 
 

@@ -119,6 +119,23 @@ def series_at(t, t_lo, h, tau0, coef):
     return i, _clenshaw(coef[i], 2.0 * (t - (t_lo + i * h)) / h - 1.0)
 
 
+@njit(cache=True)
+def reception_times(t1, a_lo, a_h, a_tau0, a_coef, b_lo, b_h, b_tau0, b_coef, iters, out):
+    """``out[n] = t1[n] + u``, ``u`` the fixed point of ``u = dtau_b(t1 + u) - dtau_a(t1)``
+    by ``iters`` iterations from 0 (the station-2 reception time of the wavefront station 1
+    received at ``t1``, for the two stations' delay models ``a`` and ``b``); the arithmetic
+    of :meth:`DelayPolynomial.__call__`, one pass."""
+    for n in range(t1.size):
+        t = t1[n]
+        i, q = series_at(t, a_lo, a_h, a_tau0, a_coef)
+        d1 = a_tau0[i] + q
+        u = 0.0
+        for _ in range(iters):
+            j, r = series_at(t + u, b_lo, b_h, b_tau0, b_coef)
+            u = (b_tau0[j] + r) - d1
+        out[n] = t + u
+
+
 @njit(cache=True, inline="always")
 def cycles_at(freq_hz, t, t_lo, h, tau0, coef):
     """``freq_hz * dtau(t)`` modulo whole cycles (not reduced to [0, 1)), and ``dtau(t)``."""
