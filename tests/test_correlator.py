@@ -136,3 +136,34 @@ def test_telemetry_on_a_tone_leaves_a_residual_carrier_of_cos2_m(tmp_path):
     drop_db = snr["t100k"] - snr["tlm"]
     assert drop_db > -10 * np.log10(np.cos(m) ** 2) - 0.5
     assert abs(s["delay_error_s"]) < 5 * s["delay_sigma_s"]
+
+
+def test_global_and_file_index_maps_agree_with_the_capture_table():
+    """global_at / file_at on a recording whose captures skip lost samples and start out of
+    order in global index: each equals the capture-table lookup written out, and file_at
+    inverts global_at on the file's samples (-1 where no capture holds a global index)."""
+    from rings_payload.correlator.tonephase import file_at, global_at
+
+    class Rec:  # the capture table is all the maps read
+        def __init__(self, segs):
+            self._s = segs
+
+        def segments(self):
+            return self._s
+
+    segs = [(0, 100, 50), (50, 170, 30), (80, 160, 5), (85, 400, 1)]
+    rec = Rec(segs)
+    idx = np.arange(-3, 95)
+    want = []
+    for i in idx:
+        hit = [g + i - s for s, g, c in segs if s <= i < s + c]
+        want.append(hit[-1] if hit else i)
+    assert np.array_equal(global_at(rec, idx), want)
+    g = np.arange(90, 410)
+    want = []
+    for x in g:
+        hit = [s + x - g0 for s, g0, c in sorted(segs, key=lambda r: r[1]) if g0 <= x < g0 + c]
+        want.append(hit[-1] if hit else -1)
+    assert np.array_equal(file_at(rec, g), want)
+    inside = np.arange(86)
+    assert np.array_equal(file_at(rec, global_at(rec, inside)), inside)

@@ -77,36 +77,58 @@ class TonePhase:
 
 
 def _segment_arrays(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    seg = np.array(rec.segments(), dtype=np.int64).reshape(-1, 3)
-    return seg[:, 0], seg[:, 1], seg[:, 2]
+    """The recording's runs as arrays ``(sample_start, global_index, count)``, made once,
+    and the order of their global indices."""
+    seg = rec.__dict__.get("_seg_arrays")
+    if seg is None:
+        a = np.array(rec.segments(), dtype=np.int64).reshape(-1, 3)
+        seg = rec.__dict__["_seg_arrays"] = (np.ascontiguousarray(a[:, 0]),
+                                             np.ascontiguousarray(a[:, 1]),
+                                             np.ascontiguousarray(a[:, 2]),
+                                             np.argsort(a[:, 1], kind="stable"))
+    return seg
+
+
+@njit(cache=True)
+def _map_index(x, key, other, cnt, order, keep, out):
+    """``out[n] = x[n] - key[k] + other[k]`` for the run ``k`` (``key[order]`` sorted) whose
+    ``[key[k], key[k] + cnt[k])`` holds ``x[n]``; outside every run ``x[n]`` itself if
+    ``keep``, else -1."""
+    m = order.size
+    for n in range(x.size):
+        v = x[n]
+        lo, hi = 0, m  # the last run in key order with key <= v
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if key[order[mid]] <= v:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo > 0 and v < key[order[lo - 1]] + cnt[order[lo - 1]]:
+            k = order[lo - 1]
+            out[n] = v - key[k] + other[k]
+        else:
+            out[n] = v if keep else -1
 
 
 def global_at(rec: Recording, idx) -> np.ndarray:
     """Global (payload stream) indices of the file samples ``idx``: the capture's
     ``core:global_index`` plus the offset in the capture (outside every capture: ``idx``)."""
     idx = np.asarray(idx, dtype=np.int64)
-    s0, g0, cnt = _segment_arrays(rec)
-    k = np.searchsorted(s0, idx, side="right") - 1
-    kc = np.clip(k, 0, max(s0.size - 1, 0))
-    if s0.size == 0:
-        return idx.copy()
-    inside = (k >= 0) & (idx < s0[kc] + cnt[kc])
-    return np.where(inside, idx - s0[kc] + g0[kc], idx)
+    s0, g0, cnt, _ = _segment_arrays(rec)
+    out = np.empty(idx.size, dtype=np.int64)
+    _map_index(np.ascontiguousarray(idx).ravel(), s0, g0, cnt, np.arange(s0.size), True, out)
+    return out.reshape(idx.shape)
 
 
 def file_at(rec: Recording, g) -> np.ndarray:
     """File sample indices holding the global indices ``g``; -1 where the payload's sample
     was lost (no capture holds it)."""
     g = np.asarray(g, dtype=np.int64)
-    s0, g0, cnt = _segment_arrays(rec)
-    if s0.size == 0:
-        return np.full(g.shape, -1, dtype=np.int64)
-    order = np.argsort(g0, kind="stable")
-    s0, g0, cnt = s0[order], g0[order], cnt[order]
-    k = np.searchsorted(g0, g, side="right") - 1
-    kc = np.clip(k, 0, s0.size - 1)
-    inside = (k >= 0) & (g < g0[kc] + cnt[kc])
-    return np.where(inside, g - g0[kc] + s0[kc], -1)
+    s0, g0, cnt, order = _segment_arrays(rec)
+    out = np.empty(g.size, dtype=np.int64)
+    _map_index(np.ascontiguousarray(g).ravel(), g0, s0, cnt, order, False, out)
+    return out.reshape(g.shape)
 
 
 def global_index(rec: Recording, start: int, count: int) -> np.ndarray:
