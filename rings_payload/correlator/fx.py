@@ -453,8 +453,8 @@ def ap_task(task: dict):
 def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, dt_ap: float):
     """``(tau_r, rate_hz, sigma_s, Vm)``: the residual delay and fringe rate of the
     visibilities ``V`` (``(n_ap, N)``, FFT order; ``lags`` their coarse lag spectra, ``(n_lag,
-    n_ap)``; ``times`` the
-    AP centres), the delay's formal sigma and the rate-stopped mean spectrum.
+    n_ap)``; ``times`` the AP centres), the delay's formal sigma and the rate-stopped mean
+    spectrum.
 
     1. Coarse delay and rate together (DiFX-style fringe search): the lag spectra of the
        coarse spectra (one per AP, single precision: only the peak is used), Fourier
@@ -462,20 +462,19 @@ def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, d
        within ``1/(4 T)`` of the peak, ``T`` the span), :data:`GRID_BYTES` at a time.
        ``sum_k V e^{+2 pi j f tau}`` peaks at ``tau = -tau_r``, and the transform over APs
        of ``V_a ~ e^{+2 pi j nu t_a}`` at ``+nu``.
-    2. The APs in :data:`GROUPS` consecutive groups, each stopped at the coarse rate and
-       averaged (``Vg``, the only full pass over ``V``).  The fine rate: a line through the
-       groups' phases (coarse delay removed; within ``1/(4 T)`` the phase moves less than a
-       quarter turn over the span, so no phase is ambiguous); each group is then turned by
-       the fine rate at its mean time.
-    3. ``tau_r``: the lag peak (:func:`_lag_peak`) of the mean of the stopped groups
-       weighted by their sizes (= the mean over APs); the formal sigma: the scatter of the
-       groups' own lag peaks divided by ``sqrt(G)``."""
+    2. The fine rate: a line through the phases of the peak lag's AP series (stopped at the
+       coarse rate) summed in :data:`GROUPS` consecutive groups of APs (within ``1/(4 T)``
+       the phase moves less than a quarter turn over the span, so no phase is ambiguous).
+    3. The APs stopped at the fine rate and averaged in those groups (``Vg``, the only full
+       pass over ``V``); ``tau_r``: the lag peak (:func:`_lag_peak`) of their mean weighted
+       by their sizes (= the mean over APs); the formal sigma: the scatter of the groups'
+       own lag peaks divided by ``sqrt(G)``."""
     n_ap, n = V.shape
-    m = 1 << int(math.ceil(math.log2(2 * n_ap)))  # rate grid 2x oversampled
+    m = sfft.next_fast_len(2 * n_ap)  # rate grid 2x oversampled (a length pocketfft does fast)
     nb = max(1, min(lags.shape[0], GRID_BYTES // (8 * m)))  # lags per block of the grid
     grid = np.zeros((nb, m), dtype=np.complex64)  # (lag, AP) -> (lag, rate), reused
     p = np.empty((nb, m), dtype=np.float32)
-    best, ir = -1.0, 0
+    best, il, ir = -1.0, 0, 0
     for l0 in range(0, lags.shape[0], nb):
         g = grid[: min(nb, lags.shape[0] - l0)]
         g[:, :n_ap] = lags[l0: l0 + g.shape[0]]
@@ -484,28 +483,26 @@ def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, d
         _abs2(G, p[: g.shape[0]])
         q = int(np.argmax(p[: g.shape[0]]))
         if p.flat[q] > best:
-            best, ir = float(p.flat[q]), q % m
+            best, il, ir = float(p.flat[q]), l0 + q // m, q % m
     nu0 = float(sfft.fftfreq(m, dt_ap)[ir])
     tc = float(times.mean())
     groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
-    w0 = np.exp(-2j * np.pi * nu0 * (times - tc))
-    Wg = np.zeros((n_ap, len(groups)), dtype=V.dtype)
-    for j, grp in enumerate(groups):
-        Wg[grp, j] = w0[grp] / grp.size
-    Vg = (Wg.T @ V).astype(np.complex128)  # (G, n): each group stopped at the coarse rate
-    # and averaged (in V's precision)
     size = np.array([grp.size for grp in groups], dtype=float)
     tg = np.array([times[grp].mean() for grp in groups]) - tc
-    freqs = sfft.fftfreq(n, 1.0 / fs)
-    tau0 = _lag_peak((size @ Vg) / n_ap, fs)
-    ph = np.unwrap(np.angle(Vg @ np.exp(-2j * np.pi * freqs * tau0)))
-    drate = float(np.polyfit(tg, ph, 1, w=np.sqrt(size))[0] / (2 * np.pi))
-    Vg *= np.exp(-2j * np.pi * drate * tg)[:, None]
-    Vm = (size @ Vg) / n_ap
+    # the fine rate from the peak lag's AP series, stopped at the coarse rate, in groups
+    z = lags[il].astype(np.complex128) * np.exp(-2j * np.pi * nu0 * (times - tc))
+    ph = np.unwrap(np.angle([z[grp].sum() for grp in groups]))
+    rate = nu0 + float(np.polyfit(tg, ph, 1, w=np.sqrt(size))[0] / (2 * np.pi))
+    w = np.exp(-2j * np.pi * rate * (times - tc))
+    Wg = np.zeros((n_ap, len(groups)), dtype=V.dtype)
+    for j, grp in enumerate(groups):
+        Wg[grp, j] = w[grp] / grp.size
+    Vg = (Wg.T @ V).astype(np.complex128)  # (G, n): each group stopped at the fine rate and
+    Vm = (size @ Vg) / n_ap  # averaged (in V's precision); their mean, the mean over APs
     tau_r = _lag_peak(Vm, fs)
     taus = _lag_peak(Vg, fs)
     sigma = float(np.std(taus, ddof=1) / math.sqrt(len(groups)))
-    return tau_r, nu0 + drate, sigma, Vm
+    return tau_r, rate, sigma, Vm
 
 
 def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: int = 1024,
