@@ -136,7 +136,7 @@ def _finish_aps(acc, cnt, g, Vc, power, V):
     the mean into ``V`` (single precision; rows with no segment left at 0), its ``g``
     adjacent bins summed (``Vc[a, i] = sum_l mean[a, g i + l]``, the fringe search's coarse
     spectrum) and ``power[k] += |mean[a, k]|^2``: flat loops over the chunk while it is in
-    cache."""
+    cache; ``acc`` is left zeroed."""
     n = acc.shape[2]
     for a in range(acc.shape[0]):
         s = 1.0 / cnt[a] if cnt[a] > 0 else 0.0
@@ -154,6 +154,8 @@ def _finish_aps(acc, cnt, g, Vc, power, V):
                 cr += vr[g * i + m]
                 ci += vi[g * i + m]
             Vc[a, i] = complex(cr * s, ci * s)
+        vr[:] = 0.0  # the accumulator left zeroed for the next chunk
+        vi[:] = 0.0
 
 
 @njit(cache=True)
@@ -374,18 +376,16 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
     an1, an2 = (anchored(r, gm.delay[j], su.clocks[j], i, np.full(i.size, n), rows, raw,
                          nco=rot.ncos[j], tol=rot.tols[j], cuts=rot.cuts[j])
                 for j, (r, i, raw) in enumerate(((r1, i1, raw1), (r2, i2, raw2))))
-    buf1 = np.empty((min(B, i1.size), n), dtype=np.complex128)
-    buf2 = np.empty_like(buf1)
+    buf = np.empty((2, min(B, i1.size), n), dtype=np.complex128)  # the two stations'
     edges = np.minimum(np.arange(0, i1.size + B, B), i1.size) * n  # batch starts (output)
     k1s, k2s = (np.searchsorted(an.bd, edges).tolist() for an in (an1, an2))
     for b, b0 in enumerate(range(0, i1.size, B)):
         sl = slice(b0, min(b0 + B, i1.size))
-        z1, z2 = buf1[: sl.stop - b0], buf2[: sl.stop - b0]
-        rotate_into(an1, raw1, z1, k1s[b], k1s[b + 1], b0 * n)
-        rotate_into(an2, raw2, z2, k2s[b], k2s[b + 1], b0 * n)
-        Z1 = sfft.fft(z1, axis=1, overwrite_x=True)
-        Z2 = sfft.fft(z2, axis=1, overwrite_x=True)
-        _cross_acc(Z1, Z2, delta[sl], ap[sl], acc)
+        z = buf[:, : sl.stop - b0]
+        rotate_into(an1, raw1, z[0], k1s[b], k1s[b + 1], b0 * n)
+        rotate_into(an2, raw2, z[1], k2s[b], k2s[b + 1], b0 * n)
+        Z = sfft.fft(z, axis=-1, overwrite_x=True)  # both stations in one call
+        _cross_acc(Z[0], Z[1], delta[sl], ap[sl], acc)
     cnt = np.bincount(ap, minlength=aps.size)
     ta = np.bincount(ap, weights=t1c, minlength=aps.size)
     Vc = np.empty((aps.size, lags.shape[0]), dtype=np.complex64)
@@ -408,12 +408,11 @@ class _Shared:
 
     def accumulator(self, rows: int, n: int) -> np.ndarray:
         """A zeroed float64 ``(rows, 2, n)`` cross-spectrum accumulator (real, imaginary),
-        the same memory for every chunk (it stays in cache)."""
+        the same memory for every chunk (it stays in cache; :func:`_finish_aps` zeroes it
+        again)."""
         if self.acc is None or self.acc.shape[0] < rows or self.acc.shape[2] != n:
-            self.acc = np.empty((rows, 2, n))
-        a = self.acc[:rows]
-        a[:] = 0
-        return a
+            self.acc = np.zeros((rows, 2, n))
+        return self.acc[:rows]
 
     def read(self, j: int, rec, start: int, count: int) -> tuple[np.ndarray, int]:
         """``(components, start)`` of samples ``start .. + count`` of station ``j``."""
