@@ -90,29 +90,47 @@ def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, c_anch, tol, outf, fix_idx, 
             chains_mul(raw, bs[i] - s0, out, d, lb, c0, beta, alpha)
 
 
+@njit(cache=True)
+def _cut(starts, lengths, dest, block, cuts, out_s, out_l, out_d):
+    """The blocks of :func:`blocks` into ``out_*`` (``None`` sizes: count only); returns
+    how many."""
+    nb = 0
+    c = 0
+    for r in range(starts.size):
+        a, end = starts[r], starts[r] + lengths[r]
+        while c < cuts.size and cuts[c] <= a:  # cuts sorted; runs need not be
+            c += 1
+        while c > 0 and cuts[c - 1] > a:
+            c -= 1
+        j = c
+        while a < end:
+            b = end
+            if j < cuts.size and cuts[j] < end:
+                b = cuts[j]
+                j += 1
+            while a < b:  # the piece [a, b) in blocks of at most `block`
+                m = min(block, b - a)
+                if out_s.size:
+                    out_s[nb], out_l[nb], out_d[nb] = a, m, dest[r] + a - starts[r]
+                nb += 1
+                a += m
+    return nb
+
+
 def blocks(starts, lengths, dest, block: int = ROT_BLOCK, cuts=None):
     """Runs (``lengths[r]`` file samples from ``starts[r]``, to the output position
     ``dest[r]``) cut at the file indices ``cuts`` (sorted; a block then starts there) and in
     blocks of at most ``block`` samples: ``(start, length, dest)`` of each block, in run
     order."""
-    starts, lengths, dest = (np.asarray(x, dtype=np.int64) for x in (starts, lengths, dest))
-    if cuts is not None and len(cuts):
-        cuts = np.asarray(cuts, dtype=np.int64)
-        lo = np.searchsorted(cuts, starts, side="right")  # the cuts inside run r:
-        hi = np.searchsorted(cuts, starts + lengths, side="left")  # cuts[lo[r]:hi[r]]
-        npc = 1 + hi - lo  # pieces per run
-        run = np.repeat(np.arange(starts.size), npc)
-        k = np.arange(run.size) - np.repeat(np.cumsum(npc) - npc, npc)  # piece in its run
-        j = lo[run] + k  # piece k of run r spans cuts[j - 1] .. cuts[j] (or the run's ends)
-        a = np.where(k == 0, starts[run], cuts[np.clip(j - 1, 0, cuts.size - 1)])
-        b = np.where(k == npc[run] - 1, starts[run] + lengths[run],
-                     cuts[np.clip(j, 0, cuts.size - 1)])
-        starts, lengths, dest = a, b - a, dest[run] + a - starts[run]
-    nb = -(-lengths // block)
-    run = np.repeat(np.arange(starts.size), nb)
-    k = np.arange(run.size) - np.repeat(np.cumsum(nb) - nb, nb)  # block within its run
-    off = k * block
-    return starts[run] + off, np.minimum(block, lengths[run] - off), dest[run] + off
+    starts, lengths, dest = (np.ascontiguousarray(x, dtype=np.int64)
+                             for x in (starts, lengths, dest))
+    cuts = np.zeros(0, dtype=np.int64) if cuts is None else np.ascontiguousarray(cuts,
+                                                                                dtype=np.int64)
+    none = np.zeros(0, dtype=np.int64)
+    nb = _cut(starts, lengths, dest, int(block), cuts, none, none, none)
+    out = [np.empty(nb, dtype=np.int64) for _ in range(3)]
+    _cut(starts, lengths, dest, int(block), cuts, *out)
+    return tuple(out)
 
 
 def kinks(rec, delay, clock, nco, i0: int, i1: int) -> np.ndarray:
