@@ -6,6 +6,11 @@ of a pre-generated input, single thread.  The bound: numpy's generation of the s
 of complex64 Gaussian samples (``Generator.standard_normal(2 n, dtype=float32)``, in chunks
 of 2^20 into one buffer), the cost of merely producing the noise the emulator feeds the ADC.
 Each is the best of ``repeat`` timings after a warm-up (numba compiled, caches warm).
+
+The goals are on one core, so every timing (and its bound) runs with the BLAS and OpenMP
+thread pools held to one thread (:func:`one_core`, threadpoolctl): a matrix product would
+otherwise start a second thread that keeps spinning after it returns, taking the other core
+from the code timed next (the process's CPU time then exceeds its wall time).
 """
 
 from __future__ import annotations
@@ -16,6 +21,13 @@ import numpy as np
 
 from . import scenario as scenario_mod
 from .payload import firmware_config
+
+
+def one_core():
+    """A context in which the native thread pools (BLAS, OpenMP) use one thread."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1)
 
 
 def _best(fn, repeat: int) -> float:

@@ -605,13 +605,16 @@ def vectors_verify(vec_dir):
               default=120.0, show_default=True, help="recording length of the FX timing")
 @click.option("--firmware-only", is_flag=True, help="time the bit-exact chain alone")
 def bench_cmd(as_json, samples, duration_s, fx_duration_s, firmware_only):
-    """Throughput of the bit-exact path against numpy's Gaussian generator (same run)."""
-    from .bench import emulator_bench, firmware_bench, fx_bench
+    """Throughput of the bit-exact path, the emulator and FX correlation, each against its
+    bound measured in the same run, on one core (native thread pools held to one thread)."""
+    from .bench import emulator_bench, firmware_bench, fx_bench, one_core
 
-    r = firmware_bench(samples)
-    if not firmware_only:
-        r.update(emulator_bench(duration_s))
-        r.update(fx_bench(fx_duration_s))
+    with one_core():
+        r = firmware_bench(samples)
+        if not firmware_only:
+            r.update(emulator_bench(duration_s))
+            r.update(fx_bench(fx_duration_s))
+        r["threads"] = 1
     if as_json:
         click.echo(json.dumps(r, indent=1))
         return
