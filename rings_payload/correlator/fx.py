@@ -12,11 +12,10 @@ clock estimate):
        z_j(T) = x_j(T) exp(+2 pi j [psi_j(T) + f (dtau_j(t_hat) + x_hat_j(T))])
 
    leaving each station's signal at baseband with only the residual (true minus a-priori)
-   delay in it.  The phase is evaluated exactly at 6 anchors per 1024 samples and run as a
-   quadratic phasor recursion between them (:mod:`rings_payload.phasor`; blocks across a
-   kink of the NCO model or a clock jump are rotated sample by sample): agreement with the
-   per-sample rotation to :data:`~rings_payload.correlator.rotation.ROT_TOL_CYCLES`, tested
-   (:mod:`rings_payload.correlator.rotation`).
+   delay in it.  The phase is evaluated exactly at 6 anchors per block (a segment, cut at
+   the model's kinks) and run as a phasor recursion between them
+   (:mod:`rings_payload.correlator.rotation`): agreement with the per-sample rotation to
+   :data:`~rings_payload.correlator.rotation.ROT_TOL_CYCLES`, tested.
 2. **Delay alignment** (per segment, as DiFX evaluates its delay model per FFT): the
    a-priori wavefront that reaches station 1 at the segment centre ``t1c`` reaches station 2
    at ``t2c = t2(t1c)``; its sample position in station 2's stream is ``c2``; station 2's

@@ -8,12 +8,24 @@ the logged NCO phase ``psi`` and the a-priori delay ``dtau`` at the sky frequenc
     z = x exp(+2 pi j [psi(T) + f (dtau(t_hat) + x_hat(T))] - j w0 (t_hat - t_ev))
 
 (``w0``: an extra counter-rotation in rad/s about ``t_ev``, the tone correlator's residual
-rate; 0 for FX).  :func:`residual` evaluates it at every sample (the reference);
-:func:`rotate_into` at 6 anchors per :data:`ROT_BLOCK` samples, by phasor recursion between
-(:mod:`rings_payload.phasor`), and sample by sample where a block fails the check (a kink of
-the NCO model, a clock jump, a capture boundary); agreement to :data:`ROT_TOL_CYCLES` (or
-the exact phase's own precision late in long recordings, :func:`tolerance`), tested
-(tests/test_fx.py, tests/test_correlator.py).
+rate; 0 for FX).  :func:`residual` evaluates it at every sample (the reference).  The fast
+path plans first (:func:`anchored`):
+
+* the runs to rotate are cut in blocks of at most :data:`ROT_BLOCK` samples, and also at the
+  phase model's known kinks (:func:`kinks`: the a-priori delay's interval ends, the NCO
+  model's segments, a clock jump the ground fitted), so that a block holds one smooth piece;
+* each block's phase is evaluated exactly at 6 anchors on its own samples (first, second,
+  quarter, half, three quarters, last) and checked against the quadratic through three of
+  them (:func:`rings_payload.phasor.fit_block`);
+* a block that fails (a kink nothing announced: a capture boundary, an undetected jump) is
+  anchored again in sub-blocks of :data:`ROT_SUB`, and a sub-block that fails too is
+  rotated sample by sample.
+
+:func:`rotate_into` then runs the phasor recursion per block (:mod:`rings_payload.phasor`:
+the vectorised row x column product where its cross term is within tolerance, else the
+exact chains) and copies the pre-rotated failures in.  Agreement with the per-sample
+rotation to :data:`ROT_TOL_CYCLES` (or the exact phase's own precision late in long
+recordings, :func:`tolerance`), tested (tests/test_fx.py, tests/test_correlator.py).
 """
 
 from __future__ import annotations
