@@ -23,15 +23,17 @@ clock estimate):
    ``delta`` (samples) is corrected after the FFT:
    ``Z2(f) <- Z2(f) exp(+2 pi j f delta / f_s)`` (``x(n + delta) <-> X(f) e^{+2 pi j f delta}``).
 3. **Cross power spectrum**: ``V(f) = Z1(f) conj(Z2(f))`` averaged over the AP's segments
-   (``V_a``, one row per AP, written to HDF5).
+   (``V_a``, one row per AP, summed in double precision and kept in single, written to
+   HDF5).
 4. **Fringe fit** (:func:`_fringe_fit`): the AP-averaged ``V(f)`` has phase ``phi0 + 2 pi f
    tau_r`` for a residual delay ``tau_r`` (station 2's signal late by ``tau_r`` relative to
    the model).  Delay and fringe rate are searched together (the peak of the FFT over APs
-   of the lag spectra of ``V``, averaged to at most 256 spectral points); the APs are
-   stopped at that rate and averaged in 8 consecutive groups; the rate is refined by a line
-   through the groups' phases; ``tau_r`` is the peak of the coherent sum ``|sum_f V(f)
-   e^{-2 pi j f tau}|`` of the stopped mean (the lag function 16x interpolated, parabolic
-   peak): the matched-filter delay estimator.  Its formal sigma is the scatter of the same
+   of the lag spectra of ``V``, averaged to at most 256 spectral points); the rate is
+   refined by a line through the phases of the peak lag's AP series summed in 8
+   consecutive groups; the APs are stopped at that rate and averaged in those groups;
+   ``tau_r`` is the peak of the coherent sum ``|sum_f V(f) e^{-2 pi j f tau}|`` of their
+   mean (the lag function 16x interpolated, parabolic peak): the matched-filter delay
+   estimator.  Its formal sigma is the scatter of the same
    estimate over the 8 groups divided by sqrt(8).  The coarse lag search spans ``+/-128``
    samples (``+/-N/2`` for ``N < 256``; larger lags alias into it, still giving the rate),
    the final lag peak ``+/-N/(2 f_s)``, and the fringe-rate search ``+/-1/(2 S N / f_s)``.
