@@ -346,16 +346,14 @@ def _coarse_bins(n: int) -> int:
     return max(1, n // 256)
 
 
-def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray,
+def _aps_spectra(su, sh, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray,
                  lags: np.ndarray, power: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The APs ``aps``: their mean cross spectra into ``V`` (``(aps.size, n)``, single
     precision, accumulated in double; rows of APs with no valid segment set to 0), their
-    coarse lag spectra (single precision,
-    for the fringe search) into ``lags`` (``(n_lag, aps.size)``: lag-major, as the search
-    reads them) and
-    ``sum_a |V_a|^2`` added to ``power``.  Returns the valid segments per AP and the AP
-    centres (the mean of their segment centres; 0 where none).  ``rot``: from
-    :func:`_rotation_setup`."""
+    coarse lag spectra into ``lags`` (``(n_lag, aps.size)``, single precision, lag-major as
+    the fringe search reads them), and ``sum_a |V_a|^2`` added to ``power``.  Returns the
+    valid segments per AP and the AP centres (the mean of their segment centres; 0 where
+    none).  ``sh``: what the chunks share (:func:`_shared`)."""
     rs, gm = su.rs, su.gm
     r1, r2 = rs.recs[(0, k)], rs.recs[(1, k)]
     segs = (aps[:, None] * S + np.arange(S)[None, :]).ravel()
@@ -365,17 +363,17 @@ def _aps_spectra(su, rot, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray
         V[:] = 0
         lags[:] = 0
         return cnt, np.zeros(aps.size)
-    acc = rot.accumulator(aps.size, n)
+    acc = sh.accumulator(aps.size, n)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
-    raw1 = rot.read(0, r1, int(i1.min()), int(i1.max()) + n - int(i1.min()))
-    raw2 = rot.read(1, r2, int(i2.min()), int(i2.max()) + n - int(i2.min()))
+    raw1 = sh.read(0, r1, int(i1.min()), int(i1.max()) + n - int(i1.min()))
+    raw2 = sh.read(1, r2, int(i2.min()), int(i2.max()) + n - int(i2.min()))
     # the rotation in blocks of each segment cut at the phase model's kinks (so the numbers
     # do not depend on how the APs are chunked); batches of ~32k samples per station:
     # rotation, FFT and cross spectrum in cache
     B = max(1, BATCH_SAMPLES // n)
     rows = np.arange(i1.size) * n
     an1, an2 = (anchored(r, gm.delay[j], su.clocks[j], i, np.full(i.size, n), rows, raw,
-                         nco=rot.ncos[j], tol=rot.tols[j], cuts=rot.cuts[j])
+                         nco=sh.ncos[j], tol=sh.tols[j], cuts=sh.cuts[j])
                 for j, (r, i, raw) in enumerate(((r1, i1, raw1), (r2, i2, raw2))))
     buf = np.empty((2, min(B, i1.size), n), dtype=np.complex128)  # the two stations'
     edges = np.minimum(np.arange(0, i1.size + B, B), i1.size) * n  # batch starts (output)
@@ -423,7 +421,7 @@ class _Shared:
         return rec.read(start, count, out=self.bufs[j]), start
 
 
-def _rotation_setup(su, k: int) -> _Shared:
+def _shared(su, k: int) -> _Shared:
     recs = (su.rs.recs[(0, k)], su.rs.recs[(1, k)])
     ncos = tuple(nco_from_meta(r.glob["rings:nco"]) for r in recs)
     return _Shared(ncos, tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)),
@@ -446,7 +444,7 @@ def ap_task(task: dict):
     V = np.empty((aps.size, n), dtype=np.complex64)
     lags = np.empty((n // _coarse_bins(n), aps.size), dtype=np.complex64)
     power = np.zeros(n)
-    cnt, t = _aps_spectra(su, _rotation_setup(su, k), k, n, S, aps, V, lags, power)
+    cnt, t = _aps_spectra(su, _shared(su, k), k, n, S, aps, V, lags, power)
     return V, cnt, t, lags, power
 
 
@@ -553,10 +551,10 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
         if progress:
             progress(len(aps) * S * n)
     else:  # the same chunks, the set-up shared, written in place
-        rot = _rotation_setup(su, k)
+        sh = _shared(su, k)
         for c in chunks:
             sl = slice(int(c[0]), int(c[-1]) + 1)
-            cnt[sl], times[sl] = _aps_spectra(su, rot, k, n, S, c, V[sl], lags[:, sl], power)
+            cnt[sl], times[sl] = _aps_spectra(su, sh, k, n, S, c, V[sl], lags[:, sl], power)
             if progress:
                 progress(len(c) * S * n)
     keep = np.flatnonzero(cnt > 0)
