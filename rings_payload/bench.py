@@ -99,7 +99,9 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
     ``duration_s``; firmware path, ``ci16_le`` written to disk: sky, ADC, chains, frames,
     buffer, SigMF) in ADC samples per second over both stations, against numpy's complex64
     Gaussian generation of the same count; then the correlator's tone-phase extraction over
-    the recordings (``tone_msps``, recorded samples per second, both passes included).  A
+    those recordings (``tone_msps_default``, recorded samples per second, both passes
+    included; the default scenario's narrow channels make it mostly fixed cost: see
+    ``tone_msps`` of :func:`fx_bench` for the throughput).  A
     session also has a fixed cost (orbits, delay models, AGC settling, metadata: ~50 ms),
     which weighs on short sessions."""
     import tempfile
@@ -130,7 +132,7 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
     return {"emulator_duration_s": duration_s, "emulator_adc_samples": n_total,
             "emulator_msps": n_total / t_gen / 1e6,
             "rng_msps_same_count": n_total / t_rng / 1e6, "emulator_ratio_to_rng": t_rng / t_gen,
-            "tone_samples": n_rec, "tone_msps": n_rec / t_cor / 1e6,
+            "tone_samples_default": n_rec, "tone_msps_default": n_rec / t_cor / 1e6,
             "bound": "numpy Generator.standard_normal complex64 of the emulator's ADC sample "
                      "count (chunks of 2^20 into a reused buffer), same run"}
 
@@ -152,12 +154,15 @@ def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
     second per stream, against scipy.fft of the same samples alone (the F of the FX) in the
     same run, done the fastest way: the same FFT length, in the FX's own cache-sized batches.
     The recordings' SHA-512 check (a separate pass over the files, ~0.7 GB/s) is made once,
-    before the timing, and reported on its own (``sha512_s``)."""
+    before the timing, and reported on its own (``sha512_s``).  Then the tone correlator
+    over the same session's four recordings (``tone_msps``: recorded samples per second,
+    both passes included)."""
     import tempfile
 
     from scipy import fft as sfft
 
     from .correlator.fx import BATCH_SAMPLES, fx_correlate
+    from .correlator.pipeline import correlate
     from .recording.sigmf_io import open_recording, verify_sha512
     from .session import generate
 
@@ -180,9 +185,15 @@ def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
                     sfft.fft(x[b: b + B], axis=1)
 
         t_fx, t_fft = _best_pair(lambda: fx_correlate([run["collection"]]), bound, repeat)
+        correlate([run["collection"]])  # warm
+        t_tone = _best(lambda: correlate([run["collection"]]), 2)
+        n_tone = sum(r.n_samples for r in (open_recording(m, verify_hash=False)
+                                           for m in run["recordings"]
+                                           if m.name.endswith(".sigmf-meta")))
     return {"fx_duration_s": duration_s, "fx_fft_len": res.fft_len,
             "fx_samples_per_stream": n, "fx_msps_per_stream": n / t_fx / 1e6,
             "fft_msps_per_stream": n / t_fft / 1e6, "fx_ratio_to_fft": t_fft / t_fx,
             "sha512_s": t_sha, "fx_ratio_to_fft_with_sha512": t_fft / (t_fx + t_sha),
+            "tone_samples": n_tone, "tone_msps": n_tone / t_tone / 1e6,
             "fx_bound": "scipy.fft of the same two streams' samples (same FFT length, in the "
                         "FX's batches), same run"}

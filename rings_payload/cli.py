@@ -623,12 +623,13 @@ def bench_cmd(as_json, samples, duration_s, fx_duration_s, firmware_only):
                f"generation: {r['rng_msps']:.2f} Msps; ratio {r['firmware_ratio_to_rng']:.3f}")
     if not firmware_only:
         click.echo(f"emulator end to end (ci16 to disk): {r['emulator_msps']:.2f} Msps of ADC "
-                   f"samples; ratio to numpy's generator {r['emulator_ratio_to_rng']:.3f}; "
-                   f"correlator tone extraction {r['tone_msps']:.3f} Msps")
+                   f"samples; ratio to numpy's generator {r['emulator_ratio_to_rng']:.3f}")
         click.echo(f"FX correlation: {r['fx_msps_per_stream']:.3f} Msps per stream; ratio to "
                    f"scipy.fft of the same samples {r['fx_ratio_to_fft']:.3f} "
                    f"({r['fx_ratio_to_fft_with_sha512']:.3f} counting the SHA-512 check of "
                    f"the two files, {r['sha512_s']:.2f} s)")
+        click.echo(f"tone correlation of that session's four recordings: "
+                   f"{r['tone_msps']:.2f} Msps")
 
 
 if __name__ == "__main__":  # pragma: no cover
