@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 DEMO_OUT ?= demo-output
 
-.PHONY: demo test lint clean
+.PHONY: demo test lint clean clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,5 +29,10 @@ test: $(VENV)/.installed-test
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check .
 
-clean:
+clean: clean-cache
 	rm -rf $(VENV) $(DEMO_OUT) build *.egg-info
+
+# numba caches a compiled kernel with the code it inlines from other modules, but checks
+# only its own module's file: after editing one module alone, clear them
+clean-cache:
+	find rings_payload firmware_model -name '*.nbi' -delete -o -name '*.nbc' -delete
