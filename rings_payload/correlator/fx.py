@@ -358,11 +358,10 @@ def _aps_spectra(su, sh, k: int, n: int, S: int, aps: np.ndarray, V: np.ndarray,
     r1, r2 = rs.recs[(0, k)], rs.recs[(1, k)]
     segs = (aps[:, None] * S + np.arange(S)[None, :]).ravel()
     ok, i1, i2, delta, t1c = _segment_plan(su, r1, r2, n, segs)
-    cnt = np.zeros(aps.size, dtype=np.int64)
     if i1.size == 0:
         V[:] = 0
         lags[:] = 0
-        return cnt, np.zeros(aps.size)
+        return np.zeros(aps.size, dtype=np.int64), np.zeros(aps.size)
     acc = sh.accumulator(aps.size, n)
     ap = np.repeat(np.arange(aps.size), S)[ok]  # AP (position in aps) of each valid segment
     raw1 = sh.read(0, r1, int(i1.min()), int(i1.max()) + n - int(i1.min()))

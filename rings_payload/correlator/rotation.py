@@ -67,25 +67,31 @@ def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
 
 
 @njit(cache=True)
-def _check(c_anch, bl, tol, bad):
-    """``bad[i]``: block ``i`` (``bl[i]`` samples, anchors ``c_anch[i]``) fails its anchor
-    check at ``tol / 2``."""
+def _fit(c_anch, bl, tol, coef, bad):
+    """Block ``i`` (``bl[i]`` samples, anchors ``c_anch[i]``): ``coef[i] = (c0, beta,
+    alpha)``, the quadratic through its anchors (:func:`rings_payload.phasor.fit_block`),
+    with ``alpha = 0`` where the quadratic term stays below ``tol / 2`` over the block (a
+    linear phase, cheaper); ``bad[i]``: it fails the check at ``tol / 2``."""
     for i in range(bl.size):
-        bad[i] = not fit_block(c_anch[i], max(bl[i] - 1, 1), 0.5 * tol)[0]
+        lb = bl[i]
+        ok, c0, beta, alpha = fit_block(c_anch[i], max(lb - 1, 1), 0.5 * tol)
+        if abs(alpha) * lb * lb <= 0.5 * tol:
+            alpha = 0.0
+        coef[i, 0], coef[i, 1], coef[i, 2] = c0, beta, alpha
+        bad[i] = not ok
 
 
 @njit(cache=True, fastmath={"contract"})
-def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, c_anch, tol, outf, fix_idx, fix):
+def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, coef, tol, outf, fix_idx, fix):
     """Blocks ``k0 .. k1-1``: the ``bl[i]`` samples from file index ``bs[i]`` (``raw``: the
     interleaved components of the file from ``s0`` on) into the complex samples of ``outf``
-    (interleaved float64) from ``bd[i] - d0``, rotated by the phase anchored in
-    ``c_anch[i]`` -- or, if ``fix_idx[i] >= 0`` (a block that failed its check,
-    :func:`_check`), copied from that row of ``fix``.  The quadratic through the anchors
-    meets them within ``tol / 2``; the other half goes to the recursion: where the quadratic
-    term stays below it over the block it is dropped (a linear phase), else where the
-    row-phasor cross term does (:func:`rings_payload.phasor.rows_error`)
-    :func:`~rings_payload.phasor.rows_mul` runs, else the exact quadratic chains.  (FMA
-    contraction only, no reassociation: reproducible on a machine.)"""
+    (interleaved float64) from ``bd[i] - d0``, rotated by the phase ``coef[i]`` (:func:`_fit`)
+    -- or, if ``fix_idx[i] >= 0`` (a block that failed its check), copied from that row of
+    ``fix``.  The fit meets the anchors within ``tol / 2``; the other half goes to the
+    recursion: where the row-phasor cross term stays below it
+    (:func:`rings_payload.phasor.rows_error`) :func:`~rings_payload.phasor.rows_mul` runs,
+    else the exact quadratic chains.  (FMA contraction only, no reassociation: reproducible
+    on a machine.)"""
     col = np.empty((2, ROW))
     out = outf.view(np.complex128)
     for i in range(k0, k1):
@@ -93,9 +99,7 @@ def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, c_anch, tol, outf, fix_idx, 
         if fix_idx[i] >= 0:
             out[d: d + lb] = fix[fix_idx[i], :lb]
             continue
-        _, c0, beta, alpha = fit_block(c_anch[i], max(lb - 1, 1), 0.5 * tol)  # passed _check
-        if abs(alpha) * lb * lb <= 0.5 * tol:
-            alpha = 0.0
+        c0, beta, alpha = coef[i, 0], coef[i, 1], coef[i, 2]
         if rows_error(alpha, lb) <= 0.5 * tol:
             rows_mul(raw, bs[i] - s0, outf, d, lb, c0, beta, alpha, col)
         else:
@@ -104,7 +108,7 @@ def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, c_anch, tol, outf, fix_idx, 
 
 @njit(cache=True)
 def _cut(starts, lengths, dest, block, cuts, out_s, out_l, out_d):
-    """The blocks of :func:`blocks` into ``out_*`` (``None`` sizes: count only); returns
+    """The blocks of :func:`blocks` into ``out_*`` (empty arrays: count only); returns
     how many."""
     nb = 0
     c = 0
@@ -222,30 +226,33 @@ def anchor_cycles(rec, delay, clock, bs, bl, w0: float = 0.0, t_ev: float = 0.0,
 class Anchored:
     """What the rotation of a set of blocks needs besides their samples: the blocks
     (file start ``bs``, length ``bl``, output position ``bd``; from :func:`blocks`), their
-    anchors ``c`` (``(blocks, 6)``, :func:`anchor_cycles`), the check tolerance ``tol``, and
-    the blocks that fail their check already rotated: ``fix[fix_idx[i]]`` (``-1``: none)."""
+    phase ``coef`` (``(blocks, 3)``, :func:`_fit` of their :func:`anchor_cycles`), the check
+    tolerance ``tol``, and the blocks that fail their check already rotated:
+    ``fix[fix_idx[i]]`` (``-1``: none)."""
 
     bs: np.ndarray
     bl: np.ndarray
     bd: np.ndarray
-    c: np.ndarray
+    coef: np.ndarray
     tol: float
     fix_idx: np.ndarray
     fix: np.ndarray
 
 
-def _fixups(rec, delay, clock, bs, bl, c, L, tol, raw, s0, w0, t_ev, nco):
-    """``(fix_idx, fix)`` for blocks of at most ``L`` samples anchored in ``c``: the blocks
-    failing their check are re-anchored every :data:`ROT_SUB` samples (the same recursion,
-    one call for all of them), and the sub-blocks failing theirs rotated sample by sample
-    (one call)."""
+def _plan(rec, delay, clock, bs, bl, L, tol, raw, s0, w0, t_ev, nco):
+    """``(coef, fix_idx, fix)`` for blocks of at most ``L`` samples: their fitted phase, and
+    the blocks failing their check re-anchored every :data:`ROT_SUB` samples (the same
+    recursion, one call for all of them), the sub-blocks failing theirs rotated sample by
+    sample (one call)."""
+    c = anchor_cycles(rec, delay, clock, bs, bl, w0, t_ev, nco)
+    coef = np.empty((bl.size, 3))
     bad = np.zeros(bl.size, dtype=np.bool_)
-    _check(c, bl, tol, bad)
+    _fit(c, bl, tol, coef, bad)
     fix_idx = np.full(bl.size, -1, dtype=np.int64)
     sel = np.flatnonzero(bad)
     fix = np.zeros((sel.size, L), dtype=np.complex128)
     if sel.size == 0:
-        return fix_idx, fix
+        return coef, fix_idx, fix
     fix_idx[sel] = np.arange(sel.size)
     fs, fl = bs[sel], bl[sel]
     if L <= ROT_SUB:  # sample by sample
@@ -255,14 +262,13 @@ def _fixups(rec, delay, clock, bs, bl, c, L, tol, raw, s0, w0, t_ev, nco):
         comp = raw[2 * (idx - s0)[:, None] + np.arange(2)].astype(np.float64)
         fix[rows, pos] = _exact(rec, delay, clock, comp[:, 0] + 1j * comp[:, 1], idx, w0,
                                 t_ev, nco)
-        return fix_idx, fix
+        return coef, fix_idx, fix
     ss, sl, sd = blocks(fs, fl, np.arange(sel.size) * L, ROT_SUB)
-    c_sub = anchor_cycles(rec, delay, clock, ss, sl, w0, t_ev, nco)
-    sub_idx, sub_fix = _fixups(rec, delay, clock, ss, sl, c_sub, ROT_SUB, tol, raw, s0, w0,
-                               t_ev, nco)
-    _rotate_blocks(raw, s0, ss, sl, sd, 0, 0, ss.size, c_sub, tol,
+    sub_coef, sub_idx, sub_fix = _plan(rec, delay, clock, ss, sl, ROT_SUB, tol, raw, s0, w0,
+                                       t_ev, nco)
+    _rotate_blocks(raw, s0, ss, sl, sd, 0, 0, ss.size, sub_coef, tol,
                    fix.reshape(-1).view(np.float64), sub_idx, sub_fix)
-    return fix_idx, fix
+    return coef, fix_idx, fix
 
 
 def anchored(rec, delay, clock, starts, lengths, dest, raw, w0: float = 0.0,
@@ -279,10 +285,9 @@ def anchored(rec, delay, clock, starts, lengths, dest, raw, w0: float = 0.0,
     if cuts is None:
         cuts = kinks(rec, delay, clock, nco, int(starts.min()), int((starts + lengths).max()))
     bs, bl, bd = blocks(starts, lengths, dest, ROT_BLOCK, cuts)
-    c = anchor_cycles(rec, delay, clock, bs, bl, w0, t_ev, nco)
-    fix_idx, fix = _fixups(rec, delay, clock, bs, bl, c, ROT_BLOCK, tol, raw[0], raw[1], w0,
-                           t_ev, nco)
-    return Anchored(bs, bl, bd, c, tol, fix_idx, fix)
+    coef, fix_idx, fix = _plan(rec, delay, clock, bs, bl, ROT_BLOCK, tol, raw[0], raw[1], w0,
+                               t_ev, nco)
+    return Anchored(bs, bl, bd, coef, tol, fix_idx, fix)
 
 
 def rotate_into(anch: Anchored, raw, out: np.ndarray, k0: int = 0, k1: int | None = None,
@@ -292,7 +297,7 @@ def rotate_into(anch: Anchored, raw, out: np.ndarray, k0: int = 0, k1: int | Non
     s0)`` as for :func:`anchored`."""
     k1 = anch.bs.size if k1 is None else k1
     if k1 > k0:
-        _rotate_blocks(raw[0], raw[1], anch.bs, anch.bl, anch.bd, d0, k0, k1, anch.c,
+        _rotate_blocks(raw[0], raw[1], anch.bs, anch.bl, anch.bd, d0, k0, k1, anch.coef,
                        anch.tol, out.reshape(-1).view(np.float64), anch.fix_idx, anch.fix)
 
 
