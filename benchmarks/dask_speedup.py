@@ -16,7 +16,7 @@ import numpy as np
 
 from rings_payload import scenario
 from rings_payload.budget import montecarlo as mc
-from rings_payload.parallel import map_tasks
+from rings_payload.util.parallel import map_tasks
 
 
 def main() -> None:
@@ -42,9 +42,9 @@ def main() -> None:
 
 
 def fx_speedup(duration_s: float) -> dict:
-    from rings_payload.bench import fx_scenario
     from rings_payload.correlator.fx import fx_correlate
-    from rings_payload.session import generate
+    from rings_payload.emulator.session import generate
+    from rings_payload.tools.bench import fx_scenario
 
     out, ref = {"duration_s": duration_s}, None
     with tempfile.TemporaryDirectory() as d:

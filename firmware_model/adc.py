@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 from scipy import special
 
-from .formats import QFormat
+from firmware_model.formats import QFormat
 
 VLBI2_THRESHOLD_SIGMA = 0.9816  # TMS 2017 Table 8.1, optimum 2-bit (four-level) quantiser
 VLBI2_OUTER_LEVEL = 3.336  # same table: optimum outer level in units of the inner one

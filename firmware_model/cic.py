@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .formats import ceil_log2, rhaz, saturate, wrap
+from firmware_model.formats import ceil_log2, rhaz, saturate, wrap
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,8 @@ import numpy as np
 from numba import njit
 from scipy import signal
 
-from .cic import CicConfig
-from .formats import QFormat, rhaz, saturate
+from firmware_model.cic import CicConfig
+from firmware_model.formats import QFormat, rhaz, saturate
 
 
 @dataclass(frozen=True)

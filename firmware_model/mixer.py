@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .formats import QFormat
+from firmware_model.formats import QFormat
 
 
 def output_format(level_bits: int, lut_amp_bits: int) -> QFormat:

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .formats import QFormat, wrap
+from firmware_model.formats import QFormat, wrap
 
 
 @dataclass(frozen=True)

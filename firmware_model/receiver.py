@@ -29,14 +29,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from . import mixer
-from .adc import Adc, AdcConfig
-from .cic import Cic, CicConfig, comb
-from .fir import Fir, FirConfig, design
-from .formats import ceil_log2, wrap
-from .nco import Nco, NcoConfig, NcoSchedule, nco_start, next_update
-from .requant import GAIN_FRAC_BITS, gain_word, requantise_int
-from .timestamp import TimestampConfig
+from firmware_model import mixer
+from firmware_model.adc import Adc, AdcConfig
+from firmware_model.cic import Cic, CicConfig, comb
+from firmware_model.fir import Fir, FirConfig, design
+from firmware_model.formats import ceil_log2, wrap
+from firmware_model.nco import Nco, NcoConfig, NcoSchedule, nco_start, next_update
+from firmware_model.requant import GAIN_FRAC_BITS, gain_word, requantise_int
+from firmware_model.timestamp import TimestampConfig
 
 OUTPUT_BITS = {"ci16_le": 16, "ci8": 8}
 

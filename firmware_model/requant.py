@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .formats import rhaz, saturate
+from firmware_model.formats import rhaz, saturate
 
 
 @njit(cache=True)

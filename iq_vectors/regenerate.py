@@ -12,7 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from rings_payload.vectors import DEFAULT_DIR, write_all  # noqa: E402
+from rings_payload.tools.vectors import DEFAULT_DIR, write_all  # noqa: E402
 
 if __name__ == "__main__":
     for meta in write_all(DEFAULT_DIR, force="--force" in sys.argv):

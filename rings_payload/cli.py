@@ -13,9 +13,9 @@ from pathlib import Path
 
 import click
 
-from . import __version__
-from . import scenario as scenario_mod
-from .errors import OutputExistsError, RingsError
+from rings_payload import __version__
+from rings_payload import scenario as scenario_mod
+from rings_payload.errors import OutputExistsError, RingsError
 
 
 class RingsGroup(click.Group):
@@ -101,7 +101,7 @@ def scenario_check(file):
 
 
 def _describe(sc) -> str:
-    from .signal.linkbudget import link_budget
+    from rings_payload.signal.linkbudget import link_budget
 
     lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target["range_m"],
                      sc.receiver["channel_rate_hz"], sc.tones[0].power_fraction)
@@ -120,7 +120,7 @@ def _describe(sc) -> str:
 def _describe_firmware(rx: dict) -> str:
     if rx["model"] != "firmware":
         return ""
-    from .payload import firmware_config
+    from rings_payload.emulator.payload import firmware_config
 
     cfg = firmware_config(rx)
     adc = f"{cfg.adc.bits}-bit {cfg.adc.mode}"
@@ -140,7 +140,7 @@ def _load_scenario(path, seed):
 
 
 def _generate(sc, out, force, quiet):
-    from .session import generate
+    from rings_payload.emulator.session import generate
 
     n = int(round(sc.duration_s * sc.receiver["channel_rate_hz"]))
     total = n * len(sc.stations) * len(sc.tones)
@@ -165,9 +165,9 @@ def generate(scenario_file, out, seed, force, quiet):
 
 # ----------------------------------------------------------------------------- correlate
 def _correlate(inputs, truth, out, force, plot=True, quiet=True):
-    from .correlator.pipeline import correlate, work_samples
-    from .correlator.products import jsonable, plot_residuals, write_product
-    from .truth import Truth
+    from rings_payload.correlator.pipeline import correlate, work_samples
+    from rings_payload.correlator.products import jsonable, plot_residuals, write_product
+    from rings_payload.emulator.truth import Truth
 
     out = Path(out)
     png = out.with_suffix(".png")
@@ -245,10 +245,10 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
                   workers, quiet):
     """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle."""
     if mode == "fx":
-        from .atomic import refuse_existing
-        from .correlator.fx import fx_correlate, work_samples
-        from .correlator.products import jsonable
-        from .truth import Truth
+        from rings_payload.correlator.fx import fx_correlate, work_samples
+        from rings_payload.correlator.products import jsonable
+        from rings_payload.emulator.truth import Truth
+        from rings_payload.util.atomic import refuse_existing
 
         png = Path(out).with_suffix(".png")
         refuse_existing([out, png], force)
@@ -291,8 +291,8 @@ def clock():
 @click.option("--json", "as_json", is_flag=True, help="print a JSON list")
 def clock_presets_cmd(as_json):
     """List the clock presets with their h-coefficients and analytic sigma_y(tau)."""
-    from .clocks.powerlaw import sigma_y
-    from .clocks.presets import PRESETS
+    from rings_payload.clocks.powerlaw import sigma_y
+    from rings_payload.clocks.presets import PRESETS
 
     taus = (1, 10, 100, 1000, 10000)
     rows = [{"name": p.name, "description": p.description, "source": p.source,
@@ -325,9 +325,9 @@ def clock_presets_cmd(as_json):
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 def clock_study(preset, gnss, duration, carrier_hz, session_s, seed, out, as_json, force):
     """Simulate a preset clock on two satellites, GNSS-disciplined; ADEV, residual, phase."""
-    from .clocks.gnss import gnss_sigma
-    from .clocks.presets import get
-    from .studies import clock_study as cs
+    from rings_payload.clocks.gnss import gnss_sigma
+    from rings_payload.clocks.presets import get
+    from rings_payload.studies import clock_study as cs
 
     get(preset, "--clock")
     gnss_sigma(gnss, "--gnss")
@@ -378,7 +378,7 @@ def clock_study(preset, gnss, duration, carrier_hz, session_s, seed, out, as_jso
 def availability(year, step_min, geo_lon, sites, target, mask_deg, grazing_km, out, as_json,
                  force):
     """Two-station line-of-sight availability: ground stations against a GEO pair."""
-    from .studies import availability as av
+    from rings_payload.studies import availability as av
 
     if out is not None:
         for name in ("availability.h5", "availability_24h.png", "availability_year.png"):
@@ -418,7 +418,7 @@ def availability(year, step_min, geo_lon, sites, target, mask_deg, grazing_km, o
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 def paper_cmd(out, quick, force):
     """Reproduce what the paper reports into OUT: report.md with its figures."""
-    from .studies.report import write_report
+    from rings_payload.studies.report import write_report
 
     if (out / "report.md").exists() and not force:
         raise OutputExistsError(f"{out / 'report.md'}: already exists; pass --force")
@@ -435,7 +435,7 @@ def paper_cmd(out, quick, force):
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def demo(out, seed, force, quiet):
     """The whole chain on the embedded default scenario (the paper's case)."""
-    from .signal.linkbudget import link_budget
+    from rings_payload.signal.linkbudget import link_budget
 
     sc = _load_scenario(None, seed)
     lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target["range_m"],
@@ -472,7 +472,7 @@ def export():
 @click.option("--force", is_flag=True, help="overwrite an existing output")
 def export_vdif_cmd(inputs, out, bits, force):
     """Write one station's .sigmf-meta recordings (or a .sigmf-collection) as VDIF."""
-    from .recording.vdif import export_vdif
+    from rings_payload.recording.vdif import export_vdif
 
     s = export_vdif(list(inputs), out, bits=bits, force=force)
     click.echo(f"wrote {s['path']}: {s['frames']} frames ({s['invalid_frames']} invalid), "
@@ -508,9 +508,9 @@ def export_vdif_cmd(inputs, out, bits, force):
 def budget_cmd(sessions, scenario_file, receiver, out, as_json, scheduler, workers, seed,
                no_doppler, force, quiet):
     """The paper's error budget: printed, recomputed from its inputs, measured (Monte Carlo)."""
-    from .atomic import refuse_existing
-    from .budget import montecarlo as mc
-    from .budget import report
+    from rings_payload.budget import montecarlo as mc
+    from rings_payload.budget import report
+    from rings_payload.util.atomic import refuse_existing
 
     refuse_existing([out / n for n in report.OUTPUTS], force)
     sc = _load_scenario(scenario_file, None)
@@ -540,7 +540,7 @@ def budget_cmd(sessions, scenario_file, receiver, out, as_json, scheduler, worke
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def receive_cmd(input_meta, config, out, station, force, quiet):
     """Run the bit-exact receiver on an external SigMF recording taken at the ADC rate."""
-    from .receive import receive
+    from rings_payload.emulator.receive import receive
 
     size = (Path(str(input_meta)[: -len(".sigmf-meta")] + ".sigmf-data").stat().st_size
             if str(input_meta).endswith(".sigmf-meta") and
@@ -561,7 +561,7 @@ def vectors():
 @click.option("--json", "as_json", is_flag=True, help="print a JSON list")
 def vectors_list(as_json):
     """The golden vectors and what each exercises."""
-    from .vectors import STAGES, VECTORS
+    from rings_payload.tools.vectors import STAGES, VECTORS
 
     rows = [{"name": v.name, "adc_bits": v.config.adc.bits, "adc_mode": v.config.adc.mode,
              "adc_rate_hz": v.adc_rate_hz, "adc_samples": v.n_samples,
@@ -581,7 +581,7 @@ def vectors_list(as_json):
               default=None, help="vector directory (default: the repository's iq_vectors/)")
 def vectors_verify(vec_dir):
     """Regenerate every vector and compare bit for bit; exit 0 only if all match."""
-    from .vectors import DEFAULT_DIR, verify
+    from rings_payload.tools.vectors import DEFAULT_DIR, verify
 
     rows = verify(vec_dir or DEFAULT_DIR)
     for r in rows:
@@ -607,7 +607,7 @@ def vectors_verify(vec_dir):
 def bench_cmd(as_json, samples, duration_s, fx_duration_s, firmware_only):
     """Throughput of the bit-exact path, the emulator and FX correlation, each against its
     bound measured in the same run, on one core (native thread pools held to one thread)."""
-    from .bench import emulator_bench, firmware_bench, fx_bench, one_core
+    from rings_payload.tools.bench import emulator_bench, firmware_bench, fx_bench, one_core
 
     with one_core():
         r = firmware_bench(samples)

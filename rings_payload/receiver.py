@@ -56,9 +56,8 @@ from numba import njit
 
 from firmware_model.nco import NcoSchedule
 from firmware_model.requant import requantise
-
-from .geometry.delaypoly import DelayPolynomial
-from .splitphase import frac_product_array
+from rings_payload.geometry.delaypoly import DelayPolynomial
+from rings_payload.numerics.splitphase import frac_product_array
 
 DATATYPE_BITS = {"ci16_le": 16, "ci8": 8, "cf32_le": None}
 

@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from .clocks.gnss import GNSS_CLASSES
-from .clocks.presets import PRESETS as CLOCK_PRESETS
-from .errors import ScenarioError
-from .timebase import parse_utc
+from rings_payload.clocks.gnss import GNSS_CLASSES
+from rings_payload.clocks.presets import PRESETS as CLOCK_PRESETS
+from rings_payload.errors import ScenarioError
+from rings_payload.geometry.timebase import parse_utc
 
 INF = math.inf
 
@@ -439,7 +439,7 @@ def fault_station_index(scn: Scenario) -> int:
 
 def _check_firmware(rx: dict, source: str) -> None:
     """Cross-field checks of the firmware receiver (one-line errors naming the field)."""
-    from .payload import firmware_config
+    from rings_payload.emulator.payload import firmware_config
 
     def bad(key, why):
         return ScenarioError(f"{source}: [receiver].{key} = {rx[key]!r}: {why}")

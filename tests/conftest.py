@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from rings_payload import scenario
-from rings_payload.session import generate
+from rings_payload.emulator.session import generate
 
 
 def short(sc=None, **sections):

@@ -23,7 +23,7 @@ from rings_payload.budget.recompute import (
 )
 from rings_payload.budget.report import FIELDS, rows_for
 from rings_payload.cli import main
-from rings_payload.parallel import map_tasks
+from rings_payload.util.parallel import map_tasks
 
 FAST = {"model": "fast"}
 

@@ -18,10 +18,10 @@ from rings_payload.clocks.powerlaw import ALPHAS, PowerLawGenerator, dominant_al
 from rings_payload.clocks.presets import PRESETS
 from rings_payload.clocks.stats import deviation, oadev, oadev_interval
 from rings_payload.correlator.pipeline import correlate, pps_comparisons
+from rings_payload.emulator.session import generate
+from rings_payload.emulator.truth import Truth
 from rings_payload.recording.sigmf_io import open_recording
-from rings_payload.session import generate
 from rings_payload.studies import clock_study
-from rings_payload.truth import Truth
 
 
 def nbs14():

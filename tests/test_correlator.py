@@ -12,9 +12,9 @@ from conftest import noise_off, short
 
 from rings_payload.constants import C_M_PER_S
 from rings_payload.correlator.pipeline import correlate
+from rings_payload.emulator.session import generate
+from rings_payload.emulator.truth import Truth
 from rings_payload.errors import RecordingError
-from rings_payload.session import generate
-from rings_payload.truth import Truth
 
 
 def _summary(run):

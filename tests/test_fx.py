@@ -16,8 +16,8 @@ from scipy.stats import chi2
 
 from rings_payload.cli import main
 from rings_payload.correlator.fx import fx_correlate
-from rings_payload.session import generate
-from rings_payload.truth import Truth
+from rings_payload.emulator.session import generate
+from rings_payload.emulator.truth import Truth
 
 TONES = [{"name": "tlm", "freq_hz": 32e9, "modulation": "pm-bpsk", "mod_index_rad": 1.2,
           "symbol_rate_hz": 19876.5}, {"name": "t100k", "freq_hz": 32.0001e9}]
@@ -168,7 +168,7 @@ def test_row_phasor_rotation_meets_its_error_bound(lb, alpha):
     leaves out: the phase error stays within rows_error(alpha, lb) (plus float64
     rounding, ~1e-12 cycle for the ~130 cycles of the block) and reaches at least a
     quarter of it where that is above the rounding (the bound is not loose)."""
-    from rings_payload.phasor import ROW, rows_error, rows_mul
+    from rings_payload.numerics.phasor import ROW, rows_error, rows_mul
 
     rng = np.random.default_rng(lb)
     raw = rng.integers(-2000, 2000, 2 * (lb + 7)).astype(np.int16)

@@ -33,8 +33,8 @@ from rings_payload.geometry.orbits import (
     geostationary_radius_m,
 )
 from rings_payload.geometry.target import FixedTarget, SEL1Target, Target, l1_fraction
-from rings_payload.splitphase import frac_product_array, two_prod
-from rings_payload.timebase import parse_utc
+from rings_payload.geometry.timebase import parse_utc
+from rings_payload.numerics.splitphase import frac_product_array, two_prod
 
 mp.mp.dps = 50
 EPOCH = parse_utc("2030-06-01T00:00:00Z")
@@ -115,7 +115,7 @@ def mp_light_time(x_station, t, target: LinearTarget):
 
 @pytest.fixture(scope="module")
 def pair():
-    from rings_payload.timebase import gmst_rad
+    from rings_payload.geometry.timebase import gmst_rad
 
     g0 = gmst_rad(EPOCH, 0.0)
     return [IntegratedOrbit(geo_initial_state(g0 + math.radians(lon)), -5, 130)
@@ -239,8 +239,8 @@ def test_delay_rate_bound_and_the_check_tolerance_it_sets():
     spacing times the rate late in a long one (the exact evaluation's own precision)."""
     from conftest import short
 
-    from rings_payload.phasor import check_tolerance
-    from rings_payload.session import build
+    from rings_payload.emulator.session import build
+    from rings_payload.numerics.phasor import check_tolerance
 
     m = build(short())
     d = m.delay_true[0]

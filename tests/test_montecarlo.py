@@ -17,8 +17,8 @@ from conftest import short
 from scipy.stats import chi2
 
 from rings_payload.correlator.pipeline import correlate
-from rings_payload.session import generate
-from rings_payload.truth import Truth
+from rings_payload.emulator.session import generate
+from rings_payload.emulator.truth import Truth
 
 N_SESSIONS = 400
 PAPER_SNR_DB = 4.5  # the paper's printed single-sample SNR (eq. 27), as an override

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from rings_payload.constants import C_M_PER_S, R_EARTH_EQ_M
+from rings_payload.emulator.session import build
 from rings_payload.geometry.angle import theta_of
 from rings_payload.geometry.ephemeris import de421, skyfield_time
 from rings_payload.geometry.lighttime import solve_emission, wavefront_at_station1
 from rings_payload.geometry.orbits import geostationary_radius_m
 from rings_payload.geometry.target import l1_fraction
-from rings_payload.session import build
+from rings_payload.geometry.timebase import parse_utc
 from rings_payload.studies import paper
-from rings_payload.timebase import parse_utc
 
 
 @pytest.fixture(scope="module")

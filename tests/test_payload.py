@@ -14,10 +14,10 @@ from scipy.stats import f as f_dist
 
 from firmware_model.adc import AdcConfig, efficiency
 from rings_payload.correlator.pipeline import correlate, pps_comparisons
-from rings_payload.payload import plan_station
+from rings_payload.emulator.payload import plan_station
+from rings_payload.emulator.session import build, generate
+from rings_payload.emulator.truth import Truth
 from rings_payload.recording.sigmf_io import open_recording
-from rings_payload.session import build, generate
-from rings_payload.truth import Truth
 
 
 def _summary(run):
@@ -254,7 +254,7 @@ def test_saturation_monitor_counts_what_the_adc_clips_per_frame_window():
     ADC samples, exactly the components the ADC clips (its total equals the ADC's counter),
     with windows cut anywhere by the block (fractional w0, n0 not on a window edge)."""
     from firmware_model.adc import Adc, AdcConfig
-    from rings_payload.payload import _clipped_per_window
+    from rings_payload.emulator.payload import _clipped_per_window
 
     rng = np.random.default_rng(4)
     x = (rng.standard_normal(2 * 50_000) * 0.4).view(complex)

@@ -13,10 +13,10 @@ import pytest
 from conftest import short
 from sigmf import sigmffile
 
+from rings_payload.emulator.session import generate
 from rings_payload.errors import OutputExistsError, RecordingError
 from rings_payload.recording import extension
 from rings_payload.recording.sigmf_io import open_recording, read_collection
-from rings_payload.session import generate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -146,7 +146,7 @@ def test_corrupt_metadata_is_detected(copy_run):
 def test_readable_json_parses_to_the_same_object():
     """jsontext.dumps (objects indented, arrays of scalars on one line through the C
     encoder) is JSON that loads to what json.dumps would give, for nesting of every kind."""
-    from rings_payload import jsontext
+    from rings_payload.util import jsontext
 
     obj = {"a": [1, 2.5, -3e-300, None, True, "x\u00e9\"\n"], "b": {}, "c": [], "d": [{"e": [[1],
            [2, {"f": 1.0}]]}, 7], "g": {"h": {"i": 2**70}}, "\u00e9": (1, 2)}

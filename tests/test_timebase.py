@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from rings_payload.errors import ScenarioError
-from rings_payload.timebase import earth_rotation_angle_rad, format_utc, gmst_rad, parse_utc
+from rings_payload.geometry.timebase import (
+    earth_rotation_angle_rad,
+    format_utc,
+    gmst_rad,
+    parse_utc,
+)
 
 
 def test_nanoseconds_survive():

@@ -23,6 +23,7 @@ from click.testing import CliRunner
 from conftest import short
 
 from rings_payload.cli import main
+from rings_payload.emulator.session import generate
 from rings_payload.recording.sigmf_io import RecordingWriter, open_recording
 from rings_payload.recording.vdif import (
     HEADER_FIELDS,
@@ -31,7 +32,6 @@ from rings_payload.recording.vdif import (
     pack_headers,
     unpack_headers,
 )
-from rings_payload.session import generate
 
 EPOCH = "2025-03-14T01:02:03.000000000Z"
 DURATION_S = 3.0

@@ -12,7 +12,7 @@ import sigmf
 from click.testing import CliRunner
 
 from rings_payload.cli import main
-from rings_payload.vectors import DEFAULT_DIR, STAGES, VECTORS, verify
+from rings_payload.tools.vectors import DEFAULT_DIR, STAGES, VECTORS, verify
 
 
 def test_committed_vectors_verify_bit_for_bit():

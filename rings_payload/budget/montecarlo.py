@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2
 
-from ..constants import C_M_PER_S
-from ..scenario import Scenario, from_dict
-from .recompute import wide_tones
+from rings_payload.budget.recompute import wide_tones
+from rings_payload.constants import C_M_PER_S
+from rings_payload.scenario import Scenario, from_dict
 
 SOURCES = ("snr", "snr_wide", "clock", "timing", "od", "od_10m", "od_100m", "all")
 
@@ -86,9 +86,9 @@ def tasks(base: Scenario, n: int, seed: int, sources=SOURCES) -> list[dict]:
 
 def run_one(task: dict) -> dict:
     """One session: emulate, correlate, compare with the truth (runs on a worker)."""
-    from ..correlator.pipeline import correlate
-    from ..session import generate
-    from ..truth import Truth
+    from rings_payload.correlator.pipeline import correlate
+    from rings_payload.emulator.session import generate
+    from rings_payload.emulator.truth import Truth
 
     d = dict(task["scenario"])
     d["session"] = dict(d["session"], seed=task["seed"])

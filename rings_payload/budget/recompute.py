@@ -29,13 +29,20 @@ import math
 
 import numpy as np
 
-from ..clocks import presets as clock_presets
-from ..clocks.gnss import GNSS_CLASSES, best_window_s, predicted_residual_s
-from ..clocks.powerlaw import sigma_y
-from ..constants import C_M_PER_S
-from ..scenario import Scenario
-from ..signal.linkbudget import link_budget, undb
-from .figures import DOPPLER, STATED, TABLE2_ANGLE_NRAD, TABLE2_NS, TABLE2_RSS_NS, by_key
+from rings_payload.budget.figures import (
+    DOPPLER,
+    STATED,
+    TABLE2_ANGLE_NRAD,
+    TABLE2_NS,
+    TABLE2_RSS_NS,
+    by_key,
+)
+from rings_payload.clocks import presets as clock_presets
+from rings_payload.clocks.gnss import GNSS_CLASSES, best_window_s, predicted_residual_s
+from rings_payload.clocks.powerlaw import sigma_y
+from rings_payload.constants import C_M_PER_S
+from rings_payload.scenario import Scenario
+from rings_payload.signal.linkbudget import link_budget, undb
 
 #: A wider Delta-DOR style tone plan (offsets from the carrier, Hz): ratios of 20 keep
 #: every ladder step > 100 sigma from its ambiguity at the paper's SNR (documented in README)
@@ -50,9 +57,9 @@ def wide_tones(scn: Scenario) -> list[dict]:
 
 def geometry(scn: Scenario) -> tuple[float, float]:
     """Baseline length and theta at the session centre (true geometry of the scenario)."""
-    from ..geometry.angle import theta_of
-    from ..geometry.lighttime import wavefront_at_station1
-    from ..session import build
+    from rings_payload.emulator.session import build
+    from rings_payload.geometry.angle import theta_of
+    from rings_payload.geometry.lighttime import wavefront_at_station1
 
     m = build(scn)
     wf = wavefront_at_station1(m.eph_true[0], m.eph_true[1], m.target_true,

@@ -19,13 +19,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .. import __version__, jsontext
-from ..atomic import atomic_path, refuse_existing, write_text_atomic
-from ..plots import save_png
-from ..scenario import Scenario
-from . import montecarlo as mc
-from .figures import FIGURES, Figure
-from .recompute import geometry, od_angle_rad, od_equivalent_delay_s, recompute
+from rings_payload import __version__
+from rings_payload.budget import montecarlo as mc
+from rings_payload.budget.figures import FIGURES, Figure
+from rings_payload.budget.recompute import geometry, od_angle_rad, od_equivalent_delay_s, recompute
+from rings_payload.scenario import Scenario
+from rings_payload.util import jsontext
+from rings_payload.util.atomic import atomic_path, refuse_existing, write_text_atomic
+from rings_payload.util.plots import save_png
 
 FIELDS = ("term", "key", "unit", "paper", "recomputed", "measured", "measured_ci95",
           "predicted", "check", "flag", "note", "where", "sessions")
@@ -201,8 +202,8 @@ def write(out_dir: Path, rows: list[dict], results: list[dict], meta: dict,
 def run(scn: Scenario, sessions: int, seed: int = 0, scheduler: str | None = None,
         workers: int = 2, sources=mc.SOURCES, progress=None, doppler: bool = True) -> dict:
     """Monte Carlo on Dask (or serially with ``workers = 0``) and the rows."""
-    from ..parallel import map_tasks
-    from ..studies.paper import doppler_table
+    from rings_payload.studies.paper import doppler_table
+    from rings_payload.util.parallel import map_tasks
 
     tasks = mc.tasks(scn, sessions, seed, sources)
     results = map_tasks(mc.run_one, tasks, scheduler=scheduler, workers=workers,

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
+from rings_payload.errors import ScenarioError
 
 #: GNSS timing classes: 1-sigma of one 1PPS comparison (seconds)
 GNSS_CLASSES = {

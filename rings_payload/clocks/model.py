@@ -20,7 +20,7 @@ import math
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .powerlaw import PowerLawGenerator
+from rings_payload.clocks.powerlaw import PowerLawGenerator
 
 TAU0_S = 1.0
 CHUNK = 1 << 16

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import ScenarioError
+from rings_payload.errors import ScenarioError
 
 LN2 = math.log(2.0)
 

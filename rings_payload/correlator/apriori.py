@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..constants import C_M_PER_S
-from ..geometry.delaypoly import DelayPolynomial, reception_times
-from ..geometry.lighttime import DelayReference, relative_delay_s
-from ..geometry.orbits import TableEphemeris
-from ..geometry.target import TabulatedTarget
+from rings_payload.constants import C_M_PER_S
+from rings_payload.geometry.delaypoly import DelayPolynomial, reception_times
+from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
+from rings_payload.geometry.orbits import TableEphemeris
+from rings_payload.geometry.target import TabulatedTarget
 
 
 class GroundModel:

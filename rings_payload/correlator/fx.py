@@ -58,12 +58,12 @@ import numpy as np
 from numba import njit
 from scipy import fft as sfft
 
-from ..errors import RecordingError
-from ..receiver import nco_from_meta
-from ..recording.sigmf_io import DATATYPES, verify_sha512
-from .pipeline import _setup, gather
-from .rotation import anchored, kinks, rotate_into, tolerance
-from .tonephase import file_at, global_at
+from rings_payload.correlator.pipeline import _setup, gather
+from rings_payload.correlator.rotation import anchored, kinks, rotate_into, tolerance
+from rings_payload.correlator.tonephase import file_at, global_at
+from rings_payload.errors import RecordingError
+from rings_payload.receiver import nco_from_meta
+from rings_payload.recording.sigmf_io import DATATYPES, verify_sha512
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
 CHUNK_SAMPLES = 1 << 19  # per station and chunk of APs: one read, one rotation plan
@@ -263,7 +263,7 @@ class FxResult:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from ..plots import save_png
+        from rings_payload.util.plots import save_png
 
         V, t, n = self.vis_fft_order, self.ap_t1_s, self.fft_len
         fs = n * self.segments_per_ap / self.ap_s
@@ -303,8 +303,8 @@ class FxResult:
 
         import h5py
 
-        from ..atomic import atomic_path
-        from .products import jsonable
+        from rings_payload.correlator.products import jsonable
+        from rings_payload.util.atomic import atomic_path
 
         with atomic_path(path, force) as tmp, h5py.File(tmp, "w") as f:
             f.attrs["summary_json"] = json.dumps(jsonable(self.summary()))
@@ -515,7 +515,7 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     every chunk; on Dask: when the results are in)."""
     if fft_len < 16 or fft_len & (fft_len - 1):
         raise ValueError(f"fft_len = {fft_len}; accepted: a power of two, at least 16")
-    from ..parallel import map_tasks
+    from rings_payload.util.parallel import map_tasks
 
     inputs = [str(x) for x in inputs]
     su = _setup(inputs, clock_window_s, clock_order)

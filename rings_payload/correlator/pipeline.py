@@ -17,15 +17,24 @@ from pathlib import Path
 import numpy as np
 
 from firmware_model.timestamp import comparisons_from_latches
-
-from ..clocks.gnss import ClockEstimate, best_window_s, fit_clock_jumps, predicted_residual_s
-from ..clocks.presets import PRESETS
-from ..errors import RecordingError
-from ..geometry.angle import solve_theta, theta_plane_wave
-from ..recording.sigmf_io import Recording, extract_archive, open_recording, read_collection
-from .ambiguity import DelaySolution, solve_group_delay
-from .apriori import GroundModel
-from .tonephase import estimate_tone_phase, relative_phase, sample_times
+from rings_payload.clocks.gnss import (
+    ClockEstimate,
+    best_window_s,
+    fit_clock_jumps,
+    predicted_residual_s,
+)
+from rings_payload.clocks.presets import PRESETS
+from rings_payload.correlator.ambiguity import DelaySolution, solve_group_delay
+from rings_payload.correlator.apriori import GroundModel
+from rings_payload.correlator.tonephase import estimate_tone_phase, relative_phase, sample_times
+from rings_payload.errors import RecordingError
+from rings_payload.geometry.angle import solve_theta, theta_plane_wave
+from rings_payload.recording.sigmf_io import (
+    Recording,
+    extract_archive,
+    open_recording,
+    read_collection,
+)
 
 DEFAULT_CLOCK_WINDOW_S = 600.0
 

@@ -21,9 +21,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .. import __version__
-from ..atomic import atomic_path
-from ..plots import save_png
+from rings_payload import __version__
+from rings_payload.util.atomic import atomic_path
+from rings_payload.util.plots import save_png
 
 
 def jsonable(x):

@@ -36,8 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..geometry.delaypoly import cycles_at
-from ..phasor import (
+from rings_payload.correlator.tonephase import file_at, global_at
+from rings_payload.geometry.delaypoly import cycles_at
+from rings_payload.numerics.phasor import (
     OFFSETS,
     ROW,
     chains_mul,
@@ -46,8 +47,7 @@ from ..phasor import (
     rows_error,
     rows_mul,
 )
-from ..receiver import nco_from_meta
-from .tonephase import file_at, global_at
+from rings_payload.receiver import nco_from_meta
 
 ROT_BLOCK = 1024  # samples between exact anchors of the fringe rotation
 ROT_SUB = 128  # anchors of a block that fails its check: sub-blocks, so that only the one

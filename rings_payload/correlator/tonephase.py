@@ -31,11 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..clocks.gnss import ClockEstimate
-from ..errors import RecordingError
-from ..geometry.delaypoly import DelayPolynomial
-from ..receiver import nco_from_meta
-from ..recording.sigmf_io import Recording
+from rings_payload.clocks.gnss import ClockEstimate
+from rings_payload.errors import RecordingError
+from rings_payload.geometry.delaypoly import DelayPolynomial
+from rings_payload.receiver import nco_from_meta
+from rings_payload.recording.sigmf_io import Recording
 
 BLOCK = 1 << 18
 MIN_SEGMENTS = 8  # fewer valid segments than this: no estimate (refused)
@@ -164,7 +164,9 @@ def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
     power = np.zeros(n_seg)
     counts = np.zeros(n_seg)
     tsum = np.zeros(n_seg)
-    from .rotation import rotate_runs  # (rotation uses this module's index maps)
+    from rings_payload.correlator.rotation import (
+        rotate_runs,  # (rotation uses this module's index maps)
+    )
 
     for m0 in range(0, n, BLOCK):
         cnt = min(BLOCK, n - m0)

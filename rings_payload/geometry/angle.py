@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import C_M_PER_S
-from .lighttime import Wavefront, wavefront_at_station1
-from .orbits import Ephemeris
-from .target import Target, _rotation
+from rings_payload.constants import C_M_PER_S
+from rings_payload.geometry.lighttime import Wavefront, wavefront_at_station1
+from rings_payload.geometry.orbits import Ephemeris
+from rings_payload.geometry.target import Target, _rotation
 
 
 def theta_of(wf: Wavefront) -> np.ndarray:

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 from numpy.polynomial import chebyshev as C
 
-from ..splitphase import frac_product
+from rings_payload.numerics.splitphase import frac_product
 
 
 class DelayPolynomial:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import warnings
 
-from ..errors import RingsError
+from rings_payload.errors import RingsError
 
 
 @contextlib.contextmanager

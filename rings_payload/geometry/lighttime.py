@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import C_M_PER_S
-from .orbits import Ephemeris
-from .target import Target
+from rings_payload.constants import C_M_PER_S
+from rings_payload.geometry.orbits import Ephemeris
+from rings_payload.geometry.target import Target
 
 _ITER = 4
 

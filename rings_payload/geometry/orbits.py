@@ -20,7 +20,12 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import brentq
 
-from ..constants import GM_EARTH_M3_PER_S2, J2_EARTH, OMEGA_EARTH_RAD_PER_S, R_EARTH_EQ_M
+from rings_payload.constants import (
+    GM_EARTH_M3_PER_S2,
+    J2_EARTH,
+    OMEGA_EARTH_RAD_PER_S,
+    R_EARTH_EQ_M,
+)
 
 
 def circular_mean_motion_rad_per_s(radius_m: float, j2: float = J2_EARTH) -> float:

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from ..constants import GM_EARTH_M3_PER_S2, GM_SUN_M3_PER_S2
-from .orbits import TableEphemeris
+from rings_payload.constants import GM_EARTH_M3_PER_S2, GM_SUN_M3_PER_S2
+from rings_payload.geometry.orbits import TableEphemeris
 
 
 def radec_unit(ra_rad: float, dec_rad: float) -> np.ndarray:
@@ -79,7 +79,7 @@ class SEL1Target(Target):
                  step_s: float = 60.0):
         from scipy.interpolate import CubicSpline
 
-        from .ephemeris import de421, skyfield_time
+        from rings_payload.geometry.ephemeris import de421, skyfield_time
 
         n = int(np.ceil((e_hi_s - e_lo_s) / step_s)) + 3
         self.grid_s = e_lo_s - step_s + step_s * np.arange(n)

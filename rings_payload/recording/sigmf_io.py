@@ -23,11 +23,11 @@ import numpy as np
 from sigmf import __specification__ as SIGMF_VERSION
 from sigmf import schema as sigmf_schema
 
-from .. import jsontext
-from ..atomic import _UMASK, refuse_existing, write_text_atomic
-from ..errors import RecordingError, ScenarioError
-from ..timebase import parse_utc
-from . import extension
+from rings_payload.errors import RecordingError, ScenarioError
+from rings_payload.geometry.timebase import parse_utc
+from rings_payload.recording import extension
+from rings_payload.util import jsontext
+from rings_payload.util.atomic import _UMASK, refuse_existing, write_text_atomic
 
 #: datatype -> (numpy dtype of one component, components per sample)
 DATATYPES = {

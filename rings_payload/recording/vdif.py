@@ -122,9 +122,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path, refuse_existing
-from ..errors import RecordingError, RingsError
-from .sigmf_io import Recording, open_recording, read_collection
+from rings_payload.errors import RecordingError, RingsError
+from rings_payload.recording.sigmf_io import Recording, open_recording, read_collection
+from rings_payload.util.atomic import atomic_path, refuse_existing
 
 # ----------------------------------------------------------------------------- header table
 #: The VDIF data-frame header, non-legacy (8 words of 32 bits, little-endian), as

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from ..constants import BOLTZMANN_J_PER_K, C_M_PER_S
+from rings_payload.constants import BOLTZMANN_J_PER_K, C_M_PER_S
 
 
 def db(x: float) -> float:

@@ -35,9 +35,15 @@ import math
 import numpy as np
 from numba import njit, uint64
 
-from ..geometry.delaypoly import DelayPolynomial, series_at
-from ..phasor import OFFSETS, anchor_offsets, chains_add, check_tolerance, fit_block
-from ..splitphase import frac_product
+from rings_payload.geometry.delaypoly import DelayPolynomial, series_at
+from rings_payload.numerics.phasor import (
+    OFFSETS,
+    anchor_offsets,
+    chains_add,
+    check_tolerance,
+    fit_block,
+)
+from rings_payload.numerics.splitphase import frac_product
 
 
 @njit(cache=True, inline="always")

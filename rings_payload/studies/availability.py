@@ -24,11 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import R_EARTH_EQ_M
-from ..errors import RingsError
-from ..geometry.ephemeris import de421
-from ..geometry.orbits import geostationary_radius_m
-from ..geometry.target import l1_fraction, radec_unit
+from rings_payload.constants import R_EARTH_EQ_M
+from rings_payload.errors import RingsError
+from rings_payload.geometry.ephemeris import de421
+from rings_payload.geometry.orbits import geostationary_radius_m
+from rings_payload.geometry.target import l1_fraction, radec_unit
 
 #: DSN complexes (approximate antenna coordinates: DSS-14, DSS-43, DSS-63; JPL DSN 810-005)
 SITES = {
@@ -176,8 +176,8 @@ def write(out_dir, res: dict, force: bool = False) -> list:
 
     import matplotlib.pyplot as plt
 
-    from ..atomic import atomic_path
-    from ..plots import save_png
+    from rings_payload.util.atomic import atomic_path
+    from rings_payload.util.plots import save_png
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

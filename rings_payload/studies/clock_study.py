@@ -26,14 +26,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..atomic import atomic_path
-from ..clocks import presets as clock_presets
-from ..clocks.gnss import gnss_sigma, predicted_residual_s
-from ..clocks.model import StationClock
-from ..clocks.powerlaw import dominant_alpha, sigma_y
-from ..clocks.stats import oadev, oadev_interval, rms_drift_s
-from ..errors import RingsError
-from ..plots import save_png
+from rings_payload.clocks import presets as clock_presets
+from rings_payload.clocks.gnss import gnss_sigma, predicted_residual_s
+from rings_payload.clocks.model import StationClock
+from rings_payload.clocks.powerlaw import dominant_alpha, sigma_y
+from rings_payload.clocks.stats import oadev, oadev_interval, rms_drift_s
+from rings_payload.errors import RingsError
+from rings_payload.util.atomic import atomic_path
+from rings_payload.util.plots import save_png
 
 BANDS_HZ = {"S": 2.3e9, "X": 8.4e9, "Ka": 32e9}
 WINDOWS_S = (30, 60, 120, 300, 600, 1200, 1800, 3600, 7200)

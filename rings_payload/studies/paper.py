@@ -23,17 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import scenario as scenario_mod
-from ..budget.figures import DOPPLER
-from ..correlator.pipeline import correlate, correlate_series
-from ..geometry.ephemeris import de421, skyfield_time
-from ..geometry.orbits import geostationary_radius_m
-from ..geometry.target import l1_fraction
-from ..receiver import nco_from_meta
-from ..recording.sigmf_io import open_recording
-from ..session import generate
-from ..timebase import format_utc, parse_utc
-from ..truth import Truth
+from rings_payload import scenario as scenario_mod
+from rings_payload.budget.figures import DOPPLER
+from rings_payload.correlator.pipeline import correlate, correlate_series
+from rings_payload.emulator.session import generate
+from rings_payload.emulator.truth import Truth
+from rings_payload.geometry.ephemeris import de421, skyfield_time
+from rings_payload.geometry.orbits import geostationary_radius_m
+from rings_payload.geometry.target import l1_fraction
+from rings_payload.geometry.timebase import format_utc, parse_utc
+from rings_payload.receiver import nco_from_meta
+from rings_payload.recording.sigmf_io import open_recording
 
 PAPER_DOPPLER = DOPPLER  # theta deg, dV_r m/s, dphi rad, cycles (paper Table 3)
 DF_HZ, V_GEO, T_S, C_PAPER = 1e5, 3075.0, 300.0, 3e8
@@ -45,7 +45,7 @@ def theta_series_skyfield(day_utc: str, step_s: float = 60.0, geo_lon=(-100.0, 8
     iterated).  Returns (offsets_s, theta_rad, ranges_m (2, n))."""
     from skyfield.api import wgs84
 
-    from ..constants import C_M_PER_S, R_EARTH_EQ_M
+    from rings_payload.constants import C_M_PER_S, R_EARTH_EQ_M
 
     ep = parse_utc(day_utc)
     off = np.arange(0.0, 86400.0, step_s)
@@ -143,7 +143,7 @@ def measured_doppler_phase(theta_deg: float, seed: int = 3) -> float:
     """Differential tone-difference phase accumulated over T, from an emulated recording."""
     sc = scenario_mod.default()
     ep = sc.epoch
-    from ..timebase import gmst_rad
+    from rings_payload.geometry.timebase import gmst_rad
 
     # baseline from GEO-W (-100 E) to GEO-E (80 E) points along longitude 80 E; at the session
     # centre it has rotated by omega T/2.  Target in the equatorial plane, theta from it.

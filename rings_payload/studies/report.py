@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import scenario as scenario_mod
-from ..atomic import atomic_path
-from ..plots import save_png
-from . import availability as av
-from . import clock_study, paper
+from rings_payload import scenario as scenario_mod
+from rings_payload.studies import availability as av
+from rings_payload.studies import clock_study, paper
+from rings_payload.util.atomic import atomic_path
+from rings_payload.util.plots import save_png
 
 
 def _f(v, fmt=".4g"):
@@ -27,7 +27,7 @@ LINK_KEYS = ("link.received_power", "link.noise_power", "link.snr", "snr.crlb_2m
 def link_rows() -> list[str]:
     """The link-budget and SNR rows of the budget (:mod:`rings_payload.budget`), recomputed
     from the default scenario; ``rings budget`` adds the measured column."""
-    from ..budget.report import rows_for
+    from rings_payload.budget.report import rows_for
 
     rows = {r["key"]: r for r in rows_for(scenario_mod.default(), None)}
     out = ["| quantity | unit | paper | recomputed | note |", "|---|---|---|---|---|"]

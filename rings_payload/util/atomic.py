@@ -11,7 +11,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import OutputExistsError
+from rings_payload.errors import OutputExistsError
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)

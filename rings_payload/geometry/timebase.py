@@ -21,8 +21,8 @@ import re
 
 import numpy as np
 
-from .constants import JD_J2000, SECONDS_PER_DAY
-from .errors import ScenarioError
+from rings_payload.constants import JD_J2000, SECONDS_PER_DAY
+from rings_payload.errors import ScenarioError
 
 _UTC_RE = re.compile(r"^(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2})(?:\.(\d{1,9}))?Z$")
 _ARCSEC_RAD = np.pi / (180.0 * 3600.0)

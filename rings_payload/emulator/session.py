@@ -21,32 +21,43 @@ import numpy as np
 from numba import njit
 
 from firmware_model.adc import AdcConfig, efficiency
-
-from . import __version__
-from .atomic import refuse_existing
-from .clocks import presets as clock_presets
-from .clocks.gnss import GNSS_CLASSES
-from .clocks.model import StationClock
-from .constants import C_M_PER_S
-from .errors import OutputExistsError
-from .geometry.delaypoly import DelayPolynomial
-from .geometry.lighttime import DelayReference, relative_delay_s
-from .geometry.orbits import (
+from rings_payload import __version__
+from rings_payload.clocks import presets as clock_presets
+from rings_payload.clocks.gnss import GNSS_CLASSES
+from rings_payload.clocks.model import StationClock
+from rings_payload.constants import C_M_PER_S
+from rings_payload.emulator.payload import (
+    firmware_config,
+    latches_for,
+    rfi_offset_hz,
+    run_station,
+    sky_components,
+)
+from rings_payload.errors import OutputExistsError
+from rings_payload.geometry.delaypoly import DelayPolynomial
+from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
+from rings_payload.geometry.orbits import (
     IntegratedOrbit,
     TableEphemeris,
     circular_mean_motion_rad_per_s,
     geo_initial_state,
     geostationary_radius_m,
 )
-from .geometry.target import FixedTarget, SEL1Target, TabulatedTarget, Target, perturbed_table
-from .payload import firmware_config, latches_for, rfi_offset_hz, run_station, sky_components
-from .receiver import FastReceiver, NcoModel
-from .recording import extension
-from .recording.sigmf_io import RecordingWriter, paths_for, write_collection
-from .scenario import Scenario, fault_station_index
-from .signal.linkbudget import LinkBudget, link_budget, undb
-from .signal.sky import add_thermal_noise, add_tones
-from .timebase import format_utc, gmst_rad
+from rings_payload.geometry.target import (
+    FixedTarget,
+    SEL1Target,
+    TabulatedTarget,
+    Target,
+    perturbed_table,
+)
+from rings_payload.geometry.timebase import format_utc, gmst_rad
+from rings_payload.receiver import FastReceiver, NcoModel
+from rings_payload.recording import extension
+from rings_payload.recording.sigmf_io import RecordingWriter, paths_for, write_collection
+from rings_payload.scenario import Scenario, fault_station_index
+from rings_payload.signal.linkbudget import LinkBudget, link_budget, undb
+from rings_payload.signal.sky import add_thermal_noise, add_tones
+from rings_payload.util.atomic import refuse_existing
 
 EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
 MARGIN_S = 30.0  # ephemeris span beyond the session on either side
@@ -241,7 +252,7 @@ def _pps_meta(model: SessionModel, j: int, latches: dict | None = None) -> dict:
 def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
              progress: Callable[[int], None] | None = None) -> dict:
     """Write the recordings, the collection and ``truth.h5``; returns a summary."""
-    from .truth import write_truth
+    from rings_payload.emulator.truth import write_truth
 
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Sequence
 
-from .errors import RingsError
+from rings_payload.errors import RingsError
 
 
 class SchedulerError(RingsError):

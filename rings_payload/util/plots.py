@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .atomic import atomic_path
+from rings_payload.util.atomic import atomic_path
 
 
 def save_png(fig, path: str | Path, force: bool = False) -> Path:

@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from . import scenario as scenario_mod
-from .payload import firmware_config
+from rings_payload import scenario as scenario_mod
+from rings_payload.emulator.payload import firmware_config
 
 
 def one_core():
@@ -106,8 +106,8 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
     which weighs on short sessions."""
     import tempfile
 
-    from .correlator.pipeline import correlate
-    from .session import generate
+    from rings_payload.correlator.pipeline import correlate
+    from rings_payload.emulator.session import generate
 
     sc = scenario_mod.default()
     if duration_s is not None:
@@ -161,10 +161,10 @@ def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
 
     from scipy import fft as sfft
 
-    from .correlator.fx import BATCH_SAMPLES, fx_correlate
-    from .correlator.pipeline import correlate
-    from .recording.sigmf_io import open_recording, verify_sha512
-    from .session import generate
+    from rings_payload.correlator.fx import BATCH_SAMPLES, fx_correlate
+    from rings_payload.correlator.pipeline import correlate
+    from rings_payload.emulator.session import generate
+    from rings_payload.recording.sigmf_io import open_recording, verify_sha512
 
     with tempfile.TemporaryDirectory() as d:
         run = generate(fx_scenario(duration_s), d)

@@ -41,15 +41,14 @@ from firmware_model.nco import NcoConfig, NcoSchedule
 from firmware_model.receiver import OUTPUT_BITS, FirmwareConfig, StationReceiver, settle_gain
 from firmware_model.requant import GAIN_FRAC_BITS
 from firmware_model.timestamp import TimestampConfig, latch
-
-from .errors import ScenarioError
-from .receiver import IntegerNcoModel
-from .recording.sigmf_io import RecordingWriter
-from .scenario import fault_station_index
-from .signal.linkbudget import undb
-from .signal.sky import SkyTone, add_thermal_noise, add_tones
-from .splitphase import frac_product_array
-from .timebase import format_utc
+from rings_payload.errors import ScenarioError
+from rings_payload.geometry.timebase import format_utc
+from rings_payload.numerics.splitphase import frac_product_array
+from rings_payload.receiver import IntegerNcoModel
+from rings_payload.recording.sigmf_io import RecordingWriter
+from rings_payload.scenario import fault_station_index
+from rings_payload.signal.linkbudget import undb
+from rings_payload.signal.sky import SkyTone, add_thermal_noise, add_tones
 
 COUNTER_LEAD_S = 60.0  # the counter was started this long before the first 1PPS comparison
 

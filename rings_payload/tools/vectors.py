@@ -42,14 +42,13 @@ from firmware_model.cic import CicConfig
 from firmware_model.fir import FirConfig
 from firmware_model.nco import NcoConfig, NcoSchedule
 from firmware_model.receiver import FirmwareConfig, StationReceiver, settle_gain
-
-from . import jsontext
-from .atomic import refuse_existing, write_text_atomic
-from .errors import RecordingError
-from .recording.sigmf_io import DATATYPES, RecordingWriter, paths_for
+from rings_payload.errors import RecordingError
+from rings_payload.recording.sigmf_io import DATATYPES, RecordingWriter, paths_for
+from rings_payload.util import jsontext
+from rings_payload.util.atomic import refuse_existing, write_text_atomic
 
 STAGES = ("input", "adc", "levels", "lo", "mixer", "cic", "fir", "requant")
-DEFAULT_DIR = Path(__file__).resolve().parent.parent / "iq_vectors"
+DEFAULT_DIR = Path(__file__).resolve().parents[2] / "iq_vectors"
 
 
 @dataclass(frozen=True)

@@ -27,12 +27,12 @@ import h5py
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from . import __version__
-from .atomic import atomic_path
-from .errors import RecordingError
-from .geometry.angle import theta_of
-from .geometry.lighttime import wavefront_at_station1
-from .timebase import format_utc
+from rings_payload import __version__
+from rings_payload.errors import RecordingError
+from rings_payload.geometry.angle import theta_of
+from rings_payload.geometry.lighttime import wavefront_at_station1
+from rings_payload.geometry.timebase import format_utc
+from rings_payload.util.atomic import atomic_path
 
 GRID_STEP_S = 0.5
 

@@ -1,0 +1,1 @@
+"""Developer and verification tools: golden vectors for firmware teams, benchmarks."""

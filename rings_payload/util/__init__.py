@@ -1,0 +1,1 @@
+"""Plumbing every stage shares: atomic outputs, JSON text, figures, Dask."""
