@@ -24,7 +24,7 @@ def peak_rss_mb(duration_s: float, rate_hz: float, model: str, decimation: int =
 import json, resource, sys, time
 from pathlib import Path
 from rings_payload import scenario
-from rings_payload.session import generate
+from rings_payload.emulator.session import generate
 from rings_payload.correlator.pipeline import correlate
 sc = scenario.default().replace(session={{"duration_s": {duration_s}}},
                                 receiver={{"model": "{model}", "channel_rate_hz": {rate_hz},

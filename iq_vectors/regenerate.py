@@ -1,6 +1,6 @@
 """Regenerate the golden vectors in this directory (``python iq_vectors/regenerate.py``).
 
-The definitions live in ``rings_payload/vectors.py``; ``rings vectors verify`` checks the
+The definitions live in ``rings_payload/tools/vectors.py``; ``rings vectors verify`` checks the
 files against a fresh regeneration bit for bit.  Run this only when the firmware model
 changes on purpose, and say so in the commit: HDL teams verify against these files.
 """

@@ -120,7 +120,7 @@ def _describe(sc) -> str:
 def _describe_firmware(rx: dict) -> str:
     if rx["model"] != "firmware":
         return ""
-    from rings_payload.emulator.payload import firmware_config
+    from rings_payload.scenario import firmware_config
 
     cfg = firmware_config(rx)
     adc = f"{cfg.adc.bits}-bit {cfg.adc.mode}"

@@ -18,6 +18,12 @@ from typing import Any
 
 import numpy as np
 
+from firmware_model.adc import AdcConfig
+from firmware_model.cic import CicConfig
+from firmware_model.fir import FirConfig
+from firmware_model.nco import NcoConfig
+from firmware_model.receiver import OUTPUT_BITS, FirmwareConfig
+from firmware_model.timestamp import TimestampConfig
 from rings_payload.clocks.gnss import GNSS_CLASSES
 from rings_payload.clocks.presets import PRESETS as CLOCK_PRESETS
 from rings_payload.errors import ScenarioError
@@ -431,16 +437,23 @@ def _check_faults(fl: dict, stations, tones, rx: dict, source: str) -> dict:
     return fl
 
 
-def fault_station_index(scn: Scenario) -> int:
-    """The station index the ``[faults]`` table hits."""
-    st = scn.faults.get("station", "")
-    return [s.id for s in scn.stations].index(st) if st else 1
+def firmware_config(rx: dict) -> FirmwareConfig:
+    """The firmware configuration a scenario's ``[receiver]`` table describes."""
+    return FirmwareConfig(
+        adc=AdcConfig(rx["adc_bits"], rx["adc_encoding"], rx["adc_mode"], rx["adc_rms_fraction"]),
+        nco=NcoConfig(rx["nco_acc_bits"], rx["nco_lut_addr_bits"], rx["nco_lut_amp_bits"],
+                      rx["nco_update_samples"]),
+        cic=CicConfig(rx["cic_order"], rx["cic_ratio"], rx["cic_delay"]),
+        fir=FirConfig(rx["fir_taps"], rx["fir_decimation"], rx["fir_coef_bits"],
+                      rx["fir_pass_fraction"]),
+        output_bits=OUTPUT_BITS.get(rx["output_datatype"], 16),
+        output_rms_fraction=rx["agc_rms_fraction"],
+        timestamp=TimestampConfig(rx["timestamp_frac_bits"]),
+    )
 
 
 def _check_firmware(rx: dict, source: str) -> None:
     """Cross-field checks of the firmware receiver (one-line errors naming the field)."""
-    from rings_payload.emulator.payload import firmware_config
-
     def bad(key, why):
         return ScenarioError(f"{source}: [receiver].{key} = {rx[key]!r}: {why}")
 

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from rings_payload.cli import main
 from rings_payload.emulator.session import generate
 from rings_payload.errors import RingsError
-from rings_payload.recording.sigmf_io import open_recording
+from rings_payload.recording.reader import open_recording
 from rings_payload.scenario import default_text
 
 

@@ -20,7 +20,7 @@ from rings_payload.clocks.stats import deviation, oadev, oadev_interval
 from rings_payload.correlator.pipeline import correlate, pps_comparisons
 from rings_payload.emulator.session import generate
 from rings_payload.emulator.truth import Truth
-from rings_payload.recording.sigmf_io import open_recording
+from rings_payload.recording.reader import open_recording
 from rings_payload.studies import clock_study
 
 
@@ -107,7 +107,7 @@ def test_clock_moves_phase_by_2pi_f_x_and_timestamps_by_x(tmp_path):
         n = a.n_samples
         T = np.arange(n) / a.sample_rate_hz  # station time of each sample
         x = model.clocks[j].x_s(T)
-        f = float(b.glob["rings:sky_freq_hz"])
+        f = b.sky_freq_hz
         dp = model.delay_true[j]
         # sampled at true time T - x by an LO ahead by x: phase moves by
         # -2 pi f [x + dtau(T - x) - dtau(T)] = -2 pi f x (1 - dtau/dt) to first order
@@ -119,7 +119,7 @@ def test_clock_moves_phase_by_2pi_f_x_and_timestamps_by_x(tmp_path):
         # with ideal GNSS the 1PPS comparisons are the clock's time error itself, less the
         # timestamp unit's quantisation (one step of 2^-F ADC periods)
         t, z = pps_comparisons(b)
-        pps = b.glob["rings:time"]["gnss_1pps"]
+        pps = b.gnss_1pps
         step = 2.0 ** -pps["frac_bits"] / pps["counter_rate_hz"]
         err = np.asarray(z) - model.clocks[j].x_s(np.asarray(t))
         assert np.all(err <= 1e-15) and np.all(err >= -step - 1e-15)

@@ -142,7 +142,7 @@ def test_global_and_file_index_maps_agree_with_the_capture_table():
     """global_at / file_at on a recording whose captures skip lost samples and start out of
     order in global index: each equals the capture-table lookup written out, and file_at
     inverts global_at on the file's samples (-1 where no capture holds a global index)."""
-    from rings_payload.correlator.tonephase import file_at, global_at
+    from rings_payload.recording.indexmap import file_at, global_at
 
     class Rec:  # the capture table is all the maps read
         def __init__(self, segs):

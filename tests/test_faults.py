@@ -17,7 +17,7 @@ from rings_payload.cli import main
 from rings_payload.correlator.pipeline import correlate
 from rings_payload.emulator.session import generate
 from rings_payload.emulator.truth import Truth
-from rings_payload.recording.sigmf_io import open_recording
+from rings_payload.recording.reader import open_recording
 
 K_SIGMA = 5.0  # the estimate must lie within 5 of its formal sigmas of truth
 

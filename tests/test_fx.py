@@ -101,10 +101,10 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
     fail theirs, and only those: their sub-blocks of ROT_SUB samples are anchored again (one
     still failing is rotated sample by sample), to the same tolerance."""
     from rings_payload.correlator import rotation as fx
-    from rings_payload.correlator.pipeline import _setup
+    from rings_payload.correlator.pipeline import setup
 
     run = generate(_scn(faults={"clock_step_s": 4e-8, "clock_step_at_s": 1.7}), tmp_path)
-    su = _setup([str(run["collection"])], None, 1)
+    su = setup([str(run["collection"])], None, 1)
     assert any(c.jump_kind == "time" for c in su.clocks)
     n = 4096
     for j in range(2):
@@ -114,7 +114,7 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
         x = np.abs(np.stack([rec.samples(int(s), n) for s in starts]))
         tol = fx.tolerance(rec, delay)
         assert tol == fx.ROT_TOL_CYCLES  # a short recording: the base tolerance
-        cuts = fx.kinks(rec, delay, clock, fx.nco_from_meta(rec.glob["rings:nco"]), 0,
+        cuts = fx.kinks(rec, delay, clock, rec.nco, 0,
                         rec.n_samples)
         seconds = rec.n_samples / rec.sample_rate_hz
         # the NCO's 1 s segments and the a-priori delay's 1 s intervals, and the jump
@@ -134,7 +134,7 @@ def test_anchored_fringe_rotation_matches_the_per_sample_rotation(tmp_path):
                 lo, hi = an.bs[f][:, None], (an.bs + an.bl)[f][:, None]
                 assert np.all(np.any((cuts[None, :] > lo) & (cuts[None, :] < hi), axis=1))
         if clock.jump_kind:
-            g_jump = (clock.jump_t_s - float(rec.glob["rings:time"]["start_s"])) * \
+            g_jump = (clock.jump_t_s - rec.start_s) * \
                 rec.sample_rate_hz
             assert np.any(np.abs(cuts - g_jump) <= 1)
 
@@ -218,7 +218,7 @@ def test_quasar_like_noise_source_is_noise_like_and_fx_finds_its_delay(tmp_path)
     5 formal sigmas; the tone correlator leaves the noise channel out and uses the two
     carriers."""
     from rings_payload.correlator.pipeline import correlate
-    from rings_payload.recording.sigmf_io import open_recording
+    from rings_payload.recording.reader import open_recording
 
     sc = short(session={"duration_s": 4.0, "seed": 5}, tones=QSO, receiver=RX,
                noise={"thermal": False}, target={"prior_direction_error_rad": 1e-6})

@@ -239,7 +239,7 @@ def test_delay_rate_bound_and_the_check_tolerance_it_sets():
     spacing times the rate late in a long one (the exact evaluation's own precision)."""
     from conftest import short
 
-    from rings_payload.emulator.session import build
+    from rings_payload.emulator.model import build
     from rings_payload.numerics.phasor import check_tolerance
 
     m = build(short())

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rings_payload.constants import C_M_PER_S, R_EARTH_EQ_M
-from rings_payload.emulator.session import build
+from rings_payload.emulator.model import build
 from rings_payload.geometry.angle import theta_of
 from rings_payload.geometry.ephemeris import de421, skyfield_time
 from rings_payload.geometry.lighttime import solve_emission, wavefront_at_station1

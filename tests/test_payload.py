@@ -14,10 +14,11 @@ from scipy.stats import f as f_dist
 
 from firmware_model.adc import AdcConfig, efficiency
 from rings_payload.correlator.pipeline import correlate, pps_comparisons
-from rings_payload.emulator.payload import plan_station
-from rings_payload.emulator.session import build, generate
+from rings_payload.emulator.model import build
+from rings_payload.emulator.plan import plan_station
+from rings_payload.emulator.session import generate
 from rings_payload.emulator.truth import Truth
-from rings_payload.recording.sigmf_io import open_recording
+from rings_payload.recording.reader import open_recording
 
 
 def _summary(run):
@@ -77,7 +78,7 @@ def test_1pps_latches_recover_the_comparisons_within_the_timestamp_step(default_
         rec = open_recording(default_run["recordings"][2 * j])
         t, z = pps_comparisons(rec)
         pps = model.pps[j]
-        step = 2.0 ** -rec.glob["rings:time"]["gnss_1pps"]["frac_bits"] / rec.glob[
+        step = 2.0 ** -rec.gnss_1pps["frac_bits"] / rec.glob[
             "rings:receiver"]["input_rate_hz"]
         err = np.asarray(z) - pps[1]
         assert np.all(err <= 1e-15) and np.all(err >= -step - 1e-15)

@@ -14,8 +14,8 @@ from click.testing import CliRunner
 from sigmf import SigMFFile
 
 from rings_payload.cli import main
-from rings_payload.receiver import nco_from_meta
-from rings_payload.recording.sigmf_io import paths_for
+from rings_payload.recording.format import paths_for
+from rings_payload.recording.nco import nco_from_meta
 
 FS_HZ = 256_000.0
 OFFSET_HZ = 12_500.25

@@ -16,7 +16,8 @@ from sigmf import sigmffile
 from rings_payload.emulator.session import generate
 from rings_payload.errors import OutputExistsError, RecordingError
 from rings_payload.recording import extension
-from rings_payload.recording.sigmf_io import open_recording, read_collection
+from rings_payload.recording.collection import read_collection
+from rings_payload.recording.reader import open_recording
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -24,7 +24,7 @@ from conftest import short
 
 from rings_payload.cli import main
 from rings_payload.emulator.session import generate
-from rings_payload.recording.sigmf_io import RecordingWriter, open_recording
+from rings_payload.recording.reader import open_recording
 from rings_payload.recording.vdif import (
     HEADER_FIELDS,
     RMS_SAMPLES,
@@ -32,6 +32,7 @@ from rings_payload.recording.vdif import (
     pack_headers,
     unpack_headers,
 )
+from rings_payload.recording.writer import RecordingWriter
 
 EPOCH = "2025-03-14T01:02:03.000000000Z"
 DURATION_S = 3.0
@@ -274,7 +275,7 @@ def test_cli_export_and_errors(sessions, tmp_path):
     r = CliRunner().invoke(main, ["export", "vdif", str(run["collection"]), "--out",
                                   str(tmp_path / "mixed.vdif")])
     _one_line_error(r, str(east.meta_path), "rings:station_id",
-                    repr(east.glob["rings:station_id"]), f"accepted: {west_id!r}")
+                    repr(east.station_id), f"accepted: {west_id!r}")
 
     # unsupported bit widths, and 2 bits at a rate no 2-bit frame divides
     r = CliRunner().invoke(main, ["export", "vdif", *map(str, metas), "--out",

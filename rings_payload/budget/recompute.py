@@ -57,7 +57,7 @@ def wide_tones(scn: Scenario) -> list[dict]:
 
 def geometry(scn: Scenario) -> tuple[float, float]:
     """Baseline length and theta at the session centre (true geometry of the scenario)."""
-    from rings_payload.emulator.session import build
+    from rings_payload.emulator.model import build
     from rings_payload.geometry.angle import theta_of
     from rings_payload.geometry.lighttime import wavefront_at_station1
 

@@ -58,12 +58,12 @@ import numpy as np
 from numba import njit
 from scipy import fft as sfft
 
-from rings_payload.correlator.pipeline import _setup, gather
+from rings_payload.correlator.pipeline import gather, setup
 from rings_payload.correlator.rotation import anchored, kinks, rotate_into, tolerance
-from rings_payload.correlator.tonephase import file_at, global_at
 from rings_payload.errors import RecordingError
-from rings_payload.receiver import nco_from_meta
-from rings_payload.recording.sigmf_io import DATATYPES, verify_sha512
+from rings_payload.recording.format import DATATYPES
+from rings_payload.recording.indexmap import file_at, global_at
+from rings_payload.recording.reader import verify_sha512
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
 CHUNK_SAMPLES = 1 << 19  # per station and chunk of APs: one read, one rotation plan
@@ -205,11 +205,11 @@ def _segment_plan(su, r1, r2, n: int, segs: np.ndarray):
     G1 = global_at(r1, i1c)
     ok &= global_at(r1, i1c + n - 1) - G1 == n - 1
     half = 0.5 * (n - 1)
-    T1c = float(r1.glob["rings:time"]["start_s"]) + (G1 + half) / fs
+    T1c = r1.start_s + (G1 + half) / fs
     t1c = T1c - np.broadcast_to(su.clocks[0](T1c), T1c.shape)
     t2c = su.gm.t2_of(t1c)
     T2c = t2c + np.broadcast_to(su.clocks[1](t2c), t2c.shape)
-    p2 = (T2c - float(r2.glob["rings:time"]["start_s"])) * fs - half  # station 2's start
+    p2 = (T2c - r2.start_s) * fs - half  # station 2's start
     G2 = np.round(p2).astype(np.int64)
     delta = p2 - G2
     i2 = file_at(r2, G2)
@@ -422,7 +422,7 @@ class _Shared:
 
 def _shared(su, k: int) -> _Shared:
     recs = (su.rs.recs[(0, k)], su.rs.recs[(1, k)])
-    ncos = tuple(nco_from_meta(r.glob["rings:nco"]) for r in recs)
+    ncos = tuple(r.nco for r in recs)
     return _Shared(ncos, tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)),
                    tuple(kinks(r, su.gm.delay[j], su.clocks[j], ncos[j], 0, r.n_samples)
                          for j, r in enumerate(recs)), [None, None])
@@ -432,7 +432,7 @@ def ap_task(task: dict):
     """Visibilities of the APs ``task['aps']``: ``(V, cnt, t, lags, power)`` as
     :func:`_aps_spectra` fills them (a picklable unit of work: each task opens the
     recordings itself, so long correlations split across Dask workers)."""
-    su = _setup(task["inputs"], task["clock_window_s"], task["clock_order"], verify_hash=False)
+    su = setup(task["inputs"], task["clock_window_s"], task["clock_order"], verify_hash=False)
     k = _pick(su.rs, task["tone"])
     for j in range(2):  # check the SHA-512 of the two files the task reads, not of all
         r = su.rs.recs[(j, k)]
@@ -518,7 +518,7 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     from rings_payload.util.parallel import map_tasks
 
     inputs = [str(x) for x in inputs]
-    su = _setup(inputs, clock_window_s, clock_order)
+    su = setup(inputs, clock_window_s, clock_order)
     rs, gm = su.rs, su.gm
     names = rs.tone_names
     k = _pick(rs, tone)

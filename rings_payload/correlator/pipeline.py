@@ -26,15 +26,13 @@ from rings_payload.clocks.gnss import (
 from rings_payload.clocks.presets import PRESETS
 from rings_payload.correlator.ambiguity import DelaySolution, solve_group_delay
 from rings_payload.correlator.apriori import GroundModel
-from rings_payload.correlator.tonephase import estimate_tone_phase, relative_phase, sample_times
+from rings_payload.correlator.tonephase import estimate_tone_phase, relative_phase
 from rings_payload.errors import RecordingError
 from rings_payload.geometry.angle import solve_theta, theta_plane_wave
-from rings_payload.recording.sigmf_io import (
-    Recording,
-    extract_archive,
-    open_recording,
-    read_collection,
-)
+from rings_payload.recording.archive import extract_archive
+from rings_payload.recording.collection import read_collection
+from rings_payload.recording.indexmap import sample_times
+from rings_payload.recording.reader import Recording, open_recording
 
 DEFAULT_CLOCK_WINDOW_S = 600.0
 
@@ -59,7 +57,7 @@ def masked_spans(rec: Recording) -> list[list[float]]:
     segs = rec.segments()
     if not segs:
         return []
-    t0 = float(rec.glob["rings:time"]["start_s"])
+    t0 = rec.start_s
     out = [[t0, t0 + segs[0][1] / fs]] if segs[0][1] > 0 else []
     for (_, g0, n0), (_, g1, _) in zip(segs, segs[1:], strict=False):
         if g1 > g0 + n0:
@@ -98,8 +96,8 @@ def gather(inputs: list[str | Path], carriers_only: bool = False,
                              "give the recordings of one session")
     by_station: dict[str, dict[float, Recording]] = {}
     for r in recs:
-        sid = r.glob["rings:station_id"]
-        f = float(r.glob["rings:sky_freq_hz"])
+        sid = r.station_id
+        f = r.sky_freq_hz
         if f in by_station.setdefault(sid, {}):
             raise RecordingError(f"{r.meta_path}: station {sid} has two recordings of "
                                  f"{f:.3f} Hz ({by_station[sid][f].meta_path.name})")
@@ -266,7 +264,7 @@ def predicted_clock_sigma_s(rec: Recording, window_s: float, session_s: float) -
 def pps_comparisons(rec: Recording) -> tuple[list, list]:
     """The 1PPS comparisons ``(t_s, offset_s)`` a recording carries: logged directly (fast
     receiver) or as the timestamp unit's latched counter words (firmware), converted here."""
-    pps = rec.glob["rings:time"].get("gnss_1pps") or {}
+    pps = rec.gnss_1pps
     t = pps.get("t_s", [])
     if "latch" in pps:
         words = pps["latch"]
@@ -291,7 +289,7 @@ def pps_comparisons(rec: Recording) -> tuple[list, list]:
 
 def station_clock(rec: Recording, t_c_s: float, window_s: float, order: int) -> ClockEstimate:
     """The ground's clock estimate for one station from its recorded 1PPS comparisons."""
-    pps = rec.glob["rings:time"].get("gnss_1pps") or {}
+    pps = rec.gnss_1pps
     t, z = pps_comparisons(rec)
     if not t:
         if (pps.get("class") or "none") != "none":
@@ -307,7 +305,11 @@ def station_clock(rec: Recording, t_c_s: float, window_s: float, order: int) -> 
 
 
 @dataclass
-class _Setup:
+class Setup:
+    """What both correlators start from: the recording set, the ground's a-priori model built
+    from its metadata, each station's span of station time, its clock estimate from the 1PPS
+    comparisons (with the window fitted), and the predicted clock term of the delay."""
+
     rs: RecordingSet
     gm: GroundModel
     spans_s: list[tuple[float, float]]
@@ -319,14 +321,17 @@ class _Setup:
 def _capped(window_s: float, rec: Recording, centre_s: float) -> float:
     """A window centred on the session holds only the comparisons recorded: cap it at the
     widest centred span they cover (so the predicted residual counts what is fitted)."""
-    t = (rec.glob["rings:time"].get("gnss_1pps") or {}).get("t_s") or []
+    t = rec.gnss_1pps.get("t_s") or []
     if not t:
         return window_s
     return min(window_s, 2.0 * min(centre_s - min(t), max(t) - centre_s) + 1.0)
 
 
-def _setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
-           verify_hash: bool = True) -> _Setup:
+def setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
+          verify_hash: bool = True) -> Setup:
+    """Open and check the recordings (:func:`gather`), build the a-priori model and fit each
+    station's clock over ``clock_window_s`` (None: the preset's best window, capped at the
+    comparisons recorded) with a polynomial of ``clock_order``."""
     rs = gather(inputs, carriers_only, verify_hash)
     r0, r1 = rs.recs[(0, 0)], rs.recs[(1, 0)]
     fs = r0.sample_rate_hz
@@ -346,7 +351,7 @@ def _setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
     clocks = [station_clock(rs.recs[(j, 0)], centre, windows[j], clock_order) for j in range(2)]
     clock_sigma = math.hypot(*(predicted_clock_sigma_s(rs.recs[(j, 0)], windows[j], session)
                                for j in range(2)))
-    return _Setup(rs, gm, spans, clocks, windows, clock_sigma)
+    return Setup(rs, gm, spans, clocks, windows, clock_sigma)
 
 
 def _epochs(gm: GroundModel, centre: float) -> tuple[float, float]:
@@ -358,7 +363,7 @@ def _epochs(gm: GroundModel, centre: float) -> tuple[float, float]:
     return t1, gm.t2_of(t1)
 
 
-def _estimate(su: _Setup, centre: float, seg_s: float,
+def _estimate(su: Setup, centre: float, seg_s: float,
               sample_spans: list[tuple[int, int]] | None = None,
               progress=None) -> CorrelationResult:
     rs, gm = su.rs, su.gm
@@ -410,7 +415,7 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
     one that minimises the predicted residual for the declared clock, see
     :func:`~rings_payload.clocks.gnss.best_window_s`).  ``progress``: a callable told of
     the samples read (:func:`work_samples` of them in all)."""
-    su = _setup(inputs, clock_window_s, clock_order, carriers_only=True)
+    su = setup(inputs, clock_window_s, clock_order, carriers_only=True)
     centre = 0.5 * (max(s[0] for s in su.spans_s) + min(s[1] for s in su.spans_s))
     return _estimate(su, centre, seg_s, progress=progress)
 
@@ -426,7 +431,7 @@ def correlate_series(inputs: list[str | Path], slice_s: float, seg_s: float | No
     """Raw, unfiltered estimates on consecutive slices of ``slice_s`` seconds (the paper's
     theta-over-the-session figures).  Each slice of station 1 is paired with the slice of
     station 2 that holds the same a-priori wavefront."""
-    su = _setup(inputs, clock_window_s, 1, carriers_only=True)
+    su = setup(inputs, clock_window_s, 1, carriers_only=True)
     fs = su.rs.recs[(0, 0)].sample_rate_hz
     n_slice = int(round(slice_s * fs))
     seg_s = seg_s or min(0.1, slice_s / 10)

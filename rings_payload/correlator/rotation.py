@@ -16,12 +16,12 @@ path plans first (:func:`anchored`):
   model's segments, a clock jump the ground fitted), so that a block holds one smooth piece;
 * each block's phase is evaluated exactly at 6 anchors on its own samples (first, second,
   quarter, half, three quarters, last) and checked against the quadratic through three of
-  them (:func:`rings_payload.phasor.fit_block`);
+  them (:func:`rings_payload.numerics.phasor.fit_block`);
 * a block that fails (a kink nothing announced: a capture boundary, an undetected jump) is
   anchored again in sub-blocks of :data:`ROT_SUB`, and a sub-block that fails too is
   rotated sample by sample.
 
-:func:`rotate_into` then runs the phasor recursion per block (:mod:`rings_payload.phasor`:
+:func:`rotate_into` then runs the phasor recursion per block (:mod:`rings_payload.numerics.phasor`:
 the vectorised row x column product where its cross term is within tolerance, else the
 exact chains) and copies the pre-rotated failures in.  Agreement with the per-sample
 rotation to :data:`ROT_TOL_CYCLES` (or the exact phase's own precision late in long
@@ -36,7 +36,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from rings_payload.correlator.tonephase import file_at, global_at
 from rings_payload.geometry.delaypoly import cycles_at
 from rings_payload.numerics.phasor import (
     OFFSETS,
@@ -47,7 +46,7 @@ from rings_payload.numerics.phasor import (
     rows_error,
     rows_mul,
 )
-from rings_payload.receiver import nco_from_meta
+from rings_payload.recording.indexmap import file_at, global_at
 
 ROT_BLOCK = 1024  # samples between exact anchors of the fringe rotation
 ROT_SUB = 128  # anchors of a block that fails its check: sub-blocks, so that only the one
@@ -69,7 +68,7 @@ def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
 @njit(cache=True)
 def _fit(c_anch, bl, tol, coef, bad):
     """Block ``i`` (``bl[i]`` samples, anchors ``c_anch[i]``): ``coef[i] = (c0, beta,
-    alpha)``, the quadratic through its anchors (:func:`rings_payload.phasor.fit_block`),
+    alpha)``, the quadratic through its anchors (:func:`rings_payload.numerics.phasor.fit_block`),
     with ``alpha = 0`` where the quadratic term stays below ``tol / 2`` over the block (a
     linear phase, cheaper); ``bad[i]``: it fails the check at ``tol / 2``."""
     for i in range(bl.size):
@@ -89,7 +88,7 @@ def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, coef, tol, outf, fix_idx, fi
     -- or, if ``fix_idx[i] >= 0`` (a block that failed its check), copied from that row of
     ``fix``.  The fit meets the anchors within ``tol / 2``; the other half goes to the
     recursion: where the row-phasor cross term stays below it
-    (:func:`rings_payload.phasor.rows_error`) :func:`~rings_payload.phasor.rows_mul` runs,
+    (:func:`rings_payload.numerics.phasor.rows_error`) :func:`~rings_payload.numerics.phasor.rows_mul` runs,
     else the exact quadratic chains.  (FMA contraction only, no reassociation: reproducible
     on a machine.)"""
     col = np.empty((2, ROW))
@@ -155,7 +154,7 @@ def kinks(rec, delay, clock, nco, i0: int, i1: int) -> np.ndarray:
     ground fitted): blocks are cut there, so that none fails its anchor check for a kink
     known in advance.  Each is the first sample at or after the break."""
     fs = rec.sample_rate_hz
-    t_start = float(rec.glob["rings:time"]["start_s"])
+    t_start = rec.start_s
     T0, T1 = (t_start + float(global_at(rec, [i])[0]) / fs for i in (i0, max(i1 - 1, i0)))
     x0 = float(np.broadcast_to(clock(T0), ()))
     t_delay = delay.breaks_s(T0 - x0 - 1.0, T1 - x0 + 1.0)  # true times
@@ -171,22 +170,22 @@ def kinks(rec, delay, clock, nco, i0: int, i1: int) -> np.ndarray:
 def tolerance(rec, delay) -> float:
     """The anchors' check tolerance for a recording: :data:`ROT_TOL_CYCLES`, or the
     precision of the exact phase at its last sample's time where that is coarser
-    (:func:`rings_payload.phasor.check_tolerance`; the rotation turns at up to ``f`` times
+    (:func:`rings_payload.numerics.phasor.check_tolerance`; the rotation turns at up to ``f`` times
     the a-priori delay rate)."""
-    t_end = float(rec.glob["rings:time"]["start_s"]) + (
+    t_end = rec.start_s + (
         float(global_at(rec, [rec.n_samples - 1])[0]) + 1.0) / rec.sample_rate_hz
-    return check_tolerance(ROT_TOL_CYCLES, float(rec.glob["rings:sky_freq_hz"]) * delay.max_rate,
+    return check_tolerance(ROT_TOL_CYCLES, rec.sky_freq_hz * delay.max_rate,
                            t_end)
 
 
 def _exact(rec, delay, clock, x: np.ndarray, idx: np.ndarray, w0: float, t_ev: float,
            nco) -> np.ndarray:
     """The per-sample rotation of the complex samples ``x`` at file indices ``idx``."""
-    t = float(rec.glob["rings:time"]["start_s"]) + global_at(rec, idx) / rec.sample_rate_hz
-    nco = nco or nco_from_meta(rec.glob["rings:nco"])
+    t = rec.start_s + global_at(rec, idx) / rec.sample_rate_hz
+    nco = nco or rec.nco
     xh = np.ascontiguousarray(np.broadcast_to(clock(t), t.shape), dtype=float)
     out = np.empty(idx.size, dtype=np.complex128)
-    f = float(rec.glob["rings:sky_freq_hz"])
+    f = rec.sky_freq_hz
     _rotate(np.ascontiguousarray(x, dtype=np.complex128), t, nco.cycles(t), xh, f, float(w0),
             float(t_ev), delay.t_lo_s, delay.h_s, delay.tau0_s, delay.coef, out)
     return out
@@ -203,20 +202,20 @@ def residual(rec, delay, clock, start: int, count: int, w0: float = 0.0,
 def anchor_cycles(rec, delay, clock, bs, bl, w0: float = 0.0, t_ev: float = 0.0,
                   nco=None) -> np.ndarray:
     """The rotation phase (cycles, any whole-cycle offset) ``(blocks, 6)`` at the anchors
-    :data:`~rings_payload.phasor.OFFSETS` ``x (bl - 1)`` (the first and the last sample of
+    :data:`~rings_payload.numerics.phasor.OFFSETS` ``x (bl - 1)`` (the first and the last sample of
     a block are anchors, so a block that ends at a kink is fitted on its side of it; one
     sample: ``x 1``) of the blocks of ``bl`` file samples from ``bs``; a real file position
     ``p`` is at global index ``global_at(floor p) + frac p``."""
     bs, bl = np.asarray(bs, dtype=np.int64), np.asarray(bl, dtype=np.int64)
-    nco = nco or nco_from_meta(rec.glob["rings:nco"])
+    nco = nco or rec.nco
     offs = OFFSETS[None, :] * np.maximum(bl - 1, 1)[:, None]  # the block's own samples
     offs[:, 1] = 1.0
     p = (bs[:, None] + offs).ravel()
     ip = np.minimum(np.floor(p).astype(np.int64), rec.n_samples - 1)
     g = global_at(rec, ip) + (p - ip)
-    T = float(rec.glob["rings:time"]["start_s"]) + g / rec.sample_rate_hz
+    T = rec.start_s + g / rec.sample_rate_hz
     xh = np.broadcast_to(clock(T), T.shape)
-    f = float(rec.glob["rings:sky_freq_hz"])
+    f = rec.sky_freq_hz
     th = T - xh
     c = nco.cycles(T) + delay.cycles(f, th) + f * xh - w0 * (th - t_ev) / (2.0 * math.pi)
     return c.reshape(bs.size, 6)
@@ -280,7 +279,7 @@ def anchored(rec, delay, clock, starts, lengths, dest, raw, w0: float = 0.0,
     :func:`tolerance` and ``cuts``: :func:`kinks` (over the runs at least), if the caller
     has them."""
     starts, lengths = np.asarray(starts, dtype=np.int64), np.asarray(lengths, dtype=np.int64)
-    nco = nco or nco_from_meta(rec.glob["rings:nco"])
+    nco = nco or rec.nco
     tol = tolerance(rec, delay) if tol is None else tol
     if cuts is None:
         cuts = kinks(rec, delay, clock, nco, int(starts.min()), int((starts + lengths).max()))

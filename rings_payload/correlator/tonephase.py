@@ -32,10 +32,11 @@ import numpy as np
 from numba import njit
 
 from rings_payload.clocks.gnss import ClockEstimate
+from rings_payload.correlator.rotation import rotate_runs
 from rings_payload.errors import RecordingError
 from rings_payload.geometry.delaypoly import DelayPolynomial
-from rings_payload.receiver import nco_from_meta
-from rings_payload.recording.sigmf_io import Recording
+from rings_payload.recording.indexmap import global_index
+from rings_payload.recording.reader import Recording
 
 BLOCK = 1 << 18
 MIN_SEGMENTS = 8  # fewer valid segments than this: no estimate (refused)
@@ -76,74 +77,6 @@ class TonePhase:
         return self.n_samples / self.span_samples if self.span_samples else 1.0
 
 
-def _segment_arrays(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The recording's runs as arrays ``(sample_start, global_index, count)``, made once,
-    and the order of their global indices."""
-    seg = rec.__dict__.get("_seg_arrays")
-    if seg is None:
-        a = np.array(rec.segments(), dtype=np.int64).reshape(-1, 3)
-        seg = rec.__dict__["_seg_arrays"] = (np.ascontiguousarray(a[:, 0]),
-                                             np.ascontiguousarray(a[:, 1]),
-                                             np.ascontiguousarray(a[:, 2]),
-                                             np.argsort(a[:, 1], kind="stable"))
-    return seg
-
-
-@njit(cache=True)
-def _map_index(x, key, other, cnt, order, keep, out):
-    """``out[n] = x[n] - key[k] + other[k]`` for the run ``k`` (``key[order]`` sorted) whose
-    ``[key[k], key[k] + cnt[k])`` holds ``x[n]``; outside every run ``x[n]`` itself if
-    ``keep``, else -1."""
-    m = order.size
-    for n in range(x.size):
-        v = x[n]
-        lo, hi = 0, m  # the last run in key order with key <= v
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if key[order[mid]] <= v:
-                lo = mid + 1
-            else:
-                hi = mid
-        if lo > 0 and v < key[order[lo - 1]] + cnt[order[lo - 1]]:
-            k = order[lo - 1]
-            out[n] = v - key[k] + other[k]
-        else:
-            out[n] = v if keep else -1
-
-
-def global_at(rec: Recording, idx) -> np.ndarray:
-    """Global (payload stream) indices of the file samples ``idx``: the capture's
-    ``core:global_index`` plus the offset in the capture (outside every capture: ``idx``)."""
-    idx = np.asarray(idx, dtype=np.int64)
-    s0, g0, cnt, _ = _segment_arrays(rec)
-    out = np.empty(idx.size, dtype=np.int64)
-    _map_index(np.ascontiguousarray(idx).ravel(), s0, g0, cnt, np.arange(s0.size), True, out)
-    return out.reshape(idx.shape)
-
-
-def file_at(rec: Recording, g) -> np.ndarray:
-    """File sample indices holding the global indices ``g``; -1 where the payload's sample
-    was lost (no capture holds it)."""
-    g = np.asarray(g, dtype=np.int64)
-    s0, g0, cnt, order = _segment_arrays(rec)
-    out = np.empty(g.size, dtype=np.int64)
-    _map_index(np.ascontiguousarray(g).ravel(), g0, s0, cnt, order, False, out)
-    return out.reshape(g.shape)
-
-
-def global_index(rec: Recording, start: int, count: int) -> np.ndarray:
-    """Global indices of file samples ``start .. start+count-1`` (:func:`global_at`)."""
-    return global_at(rec, np.arange(start, start + count, dtype=np.int64))
-
-
-def sample_times(rec: Recording, start: int, count: int) -> np.ndarray:
-    """Station times of file samples ``start .. start+count-1``: the sample with global
-    index ``g`` is at ``start_s + g / f_s`` (``start_s``: the time of global index 0, the
-    stream's first sample, whether or not the payload delivered it)."""
-    t_start = float(rec.glob["rings:time"]["start_s"])
-    return t_start + global_index(rec, start, count) / rec.sample_rate_hz
-
-
 def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
           f: float, w0: float, t_ev: float, seg_len: int, span: tuple[int, int],
           progress=None):
@@ -164,9 +97,6 @@ def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
     power = np.zeros(n_seg)
     counts = np.zeros(n_seg)
     tsum = np.zeros(n_seg)
-    from rings_payload.correlator.rotation import (
-        rotate_runs,  # (rotation uses this module's index maps)
-    )
 
     for m0 in range(0, n, BLOCK):
         cnt = min(BLOCK, n - m0)
@@ -176,7 +106,7 @@ def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
             raise RecordingError(f"{rec.data_path}: non-finite sample (NaN or Inf) at index "
                                  f"{start + m0 + int(np.argmax(bad))}; accepted: finite values")
         g = global_index(rec, start + m0, cnt)
-        t = float(rec.glob["rings:time"]["start_s"]) + g / rec.sample_rate_hz
+        t = rec.start_s + g / rec.sample_rate_hz
         _accumulate(z, (g - g0) // seg_len, t, sums, power, counts, tsum)
         if progress:
             progress(cnt)
@@ -196,9 +126,9 @@ def estimate_tone_phase(rec: Recording, delay: DelayPolynomial, t_ev_s: float,
     ``progress(n)`` is told of every ``n`` samples read (two passes over the span)."""
     clock = clock or ClockEstimate.zero()
     span = span or (0, rec.n_samples)
-    f = float(rec.glob["rings:sky_freq_hz"])
+    f = rec.sky_freq_hz
     try:
-        nco = nco_from_meta(rec.glob["rings:nco"])
+        nco = rec.nco
     except (KeyError, TypeError, ValueError) as e:
         raise RecordingError(f"{rec.meta_path}: rings:nco unusable ({e!r}); see "
                              "rings.sigmf-ext.md for its fields") from e

@@ -35,18 +35,13 @@ from firmware_model.nco import NcoSchedule
 from firmware_model.receiver import StationReceiver, settle_gain
 from firmware_model.requant import GAIN_FRAC_BITS
 from rings_payload import __version__
-from rings_payload.emulator.payload import firmware_config
 from rings_payload.errors import RecordingError, ScenarioError
 from rings_payload.geometry.timebase import format_utc, parse_utc
-from rings_payload.receiver import IntegerNcoModel
-from rings_payload.recording.sigmf_io import (
-    DATATYPES,
-    RecordingWriter,
-    check_schema,
-    load_meta,
-    paths_for,
-)
-from rings_payload.scenario import FIELDS, REQUIRED, Field, _check_table
+from rings_payload.recording.format import DATATYPES, paths_for
+from rings_payload.recording.nco import IntegerNcoModel
+from rings_payload.recording.reader import check_schema, load_meta
+from rings_payload.recording.writer import RecordingWriter
+from rings_payload.scenario import FIELDS, REQUIRED, Field, _check_table, firmware_config
 from rings_payload.util.atomic import refuse_existing
 
 AGC_SAMPLES = 65536

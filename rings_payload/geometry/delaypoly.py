@@ -10,7 +10,7 @@ with ``T_m`` the Chebyshev polynomials, interpolating the exact light-time solut
 For a GEO station the delay's k-th derivative is ~7e-10 s/s^2 * omega^(k-2); with h = 1 s and
 degree 6 the truncation error is far below 1e-20 s.  The split into ``tau0`` (~0.3 s) and a
 small series (<1e-4 s) lets a phase ``f * dtau`` be formed to a few 1e-9 cycle
-(:func:`rings_payload.splitphase.frac_product` on ``tau0``, exact; ``f * q`` near the end
+(:func:`rings_payload.numerics.splitphase.frac_product` on ``tau0``, exact; ``f * q`` near the end
 of an interval, up to ~3e6 cycles at 32 GHz, carries a float64 ulp of 5e-10 cycle; the
 anchored sky synthesis and the per-sample evaluation differ by up to 3.6e-9 cycle there).
 """

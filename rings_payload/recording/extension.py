@@ -3,7 +3,7 @@
 This table is the single definition of the namespace: the writer fills it, the reader checks
 it, and ``rings.sigmf-ext.md`` documents it (a test checks that the document lists every
 field).  All fields live in the ``global`` object.  Times ``*_s`` are seconds from
-``rings:time.epoch_utc``; positions are ECI metres (see :mod:`rings_payload.timebase`).
+``rings:time.epoch_utc``; positions are ECI metres (see :mod:`rings_payload.geometry.timebase`).
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ preceding boundary.
 Validity: a frame is written as valid only when the recording holds *every* sample of it.
 Frames that contain samples before the start, samples the payload lost (a jump of
 ``core:global_index`` between captures, see
-:meth:`~rings_payload.recording.sigmf_io.Recording.segments`) or samples after the end of the
+:meth:`~rings_payload.recording.reader.Recording.segments`) or samples after the end of the
 recording are written with ``invalid_data = 1`` and an all-zero payload; lost data are never
 presented as valid, and partly covered frames are not half-filled with zeros.  Every thread
 gets a frame for every frame time from the earliest to the latest covered by any thread.
@@ -123,7 +123,8 @@ from pathlib import Path
 import numpy as np
 
 from rings_payload.errors import RecordingError, RingsError
-from rings_payload.recording.sigmf_io import Recording, open_recording, read_collection
+from rings_payload.recording.collection import read_collection
+from rings_payload.recording.reader import Recording, open_recording
 from rings_payload.util.atomic import atomic_path, refuse_existing
 
 # ----------------------------------------------------------------------------- header table
@@ -439,7 +440,7 @@ def export_vdif(inputs: list[str | Path], out: str | Path, bits: int = 8,
         raise RecordingError(f"{first.meta_path}: core:sample_rate = {fs_first}: VDIF frame "
                              "rates need whole samples per second; accepted: an integer in Hz")
     fs = int(fs_first)
-    station = first.glob["rings:station_id"]
+    station = first.station_id
     threads: dict[int, _Thread] = {}
     for r in recs:
         g = r.glob

@@ -113,7 +113,7 @@ def _sky_multi(t, x_lo, f, y, phi_cycles, amp, t_lo, h, tau0, coef, if_c0, if_st
         out[n] += acc
 
 
-ANCHOR_SAMPLES = 512  # block of the anchored synthesis (rings_payload.phasor)
+ANCHOR_SAMPLES = 512  # block of the anchored synthesis (rings_payload.numerics.phasor)
 # Largest difference between the quadratic and the exact phase at the check anchors, in
 # cycles, for a block to be synthesised by recursion; blocks beyond it (a clock time or
 # frequency jump inside them) are evaluated sample by sample with _sky_multi.  Smooth
@@ -128,7 +128,7 @@ def _sky_anchored(count, T0, rate, n0, x_anch, lo_anch, f, y, phi_cycles, amp, t
                   coef, if_c0, if_step, mod_cycles, sym_rate, sym_seed, L, tol, out, bad):
     """The tones of :func:`_sky_multi` over ``count`` samples at station times
     ``T0 + (n0 + n) / rate``, exact at the anchors (clock errors ``x_anch`` there, 6 per
-    block), by :mod:`rings_payload.phasor` recursion between; the symbol position (emission
+    block), by :mod:`rings_payload.numerics.phasor` recursion between; the symbol position (emission
     time times symbol rate) linear per block; ``lo_anch``: a mixer phase subtracted (cycles,
     at the anchors).  Blocks that fail the check are flagged in ``bad`` and left
     untouched."""

@@ -32,8 +32,7 @@ from rings_payload.geometry.ephemeris import de421, skyfield_time
 from rings_payload.geometry.orbits import geostationary_radius_m
 from rings_payload.geometry.target import l1_fraction
 from rings_payload.geometry.timebase import format_utc, parse_utc
-from rings_payload.receiver import nco_from_meta
-from rings_payload.recording.sigmf_io import open_recording
+from rings_payload.recording.reader import open_recording
 
 PAPER_DOPPLER = DOPPLER  # theta deg, dV_r m/s, dphi rad, cycles (paper Table 3)
 DF_HZ, V_GEO, T_S, C_PAPER = 1e5, 3075.0, 300.0, 3e8
@@ -163,8 +162,8 @@ def measured_doppler_phase(theta_deg: float, seed: int = 3) -> float:
             for k in range(2):
                 rec = open_recording(run["recordings"][j * 2 + k])
                 n = rec.n_samples
-                T = float(rec.glob["rings:time"]["start_s"]) + np.arange(n) / rec.sample_rate_hz
-                psi = nco_from_meta(rec.glob["rings:nco"]).cycles(T)
+                T = rec.start_s + np.arange(n) / rec.sample_rate_hz
+                psi = rec.nco.cycles(T)
                 ph.append(np.angle(rec.samples(0, n)) + 2 * np.pi * psi)
             total.append(np.unwrap(ph[1] - ph[0]))
         dd = total[0] - total[1]

@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from rings_payload import scenario as scenario_mod
-from rings_payload.emulator.payload import firmware_config
+from rings_payload.scenario import firmware_config
 
 
 def one_core():
@@ -164,7 +164,7 @@ def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
     from rings_payload.correlator.fx import BATCH_SAMPLES, fx_correlate
     from rings_payload.correlator.pipeline import correlate
     from rings_payload.emulator.session import generate
-    from rings_payload.recording.sigmf_io import open_recording, verify_sha512
+    from rings_payload.recording.reader import open_recording, verify_sha512
 
     with tempfile.TemporaryDirectory() as d:
         run = generate(fx_scenario(duration_s), d)

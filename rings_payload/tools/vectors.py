@@ -43,7 +43,8 @@ from firmware_model.fir import FirConfig
 from firmware_model.nco import NcoConfig, NcoSchedule
 from firmware_model.receiver import FirmwareConfig, StationReceiver, settle_gain
 from rings_payload.errors import RecordingError
-from rings_payload.recording.sigmf_io import DATATYPES, RecordingWriter, paths_for
+from rings_payload.recording.format import DATATYPES, paths_for
+from rings_payload.recording.writer import RecordingWriter
 from rings_payload.util import jsontext
 from rings_payload.util.atomic import refuse_existing, write_text_atomic
 
@@ -170,7 +171,7 @@ def _stage_meta(v: VectorDef, stage: str, n: int) -> dict:
     return {"core:sample_rate": rate,
             "core:description": f"RINGS golden vector {v.name}: stage {stage} ({v.description})",
             "core:author": "rings-payload firmware model",
-            "core:recorder": "rings vectors (rings_payload/vectors.py)",
+            "core:recorder": "rings vectors (rings_payload/tools/vectors.py)",
             "core:license": "https://creativecommons.org/publicdomain/zero/1.0/",
             "core:hw": "bit-exact model of the RINGS onboard receiver (firmware_model/)"}
 

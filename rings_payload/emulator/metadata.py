@@ -1,0 +1,129 @@
+"""The metadata writer: what the ground may know, laid out as SigMF ``global`` fields.
+
+This module is the double line of the data flow: it takes the session model (which knows the
+truth) and writes only the ground's knowledge into each recording (the ``rings`` extension,
+``rings.sigmf-ext.md``): the ground's orbit tables with their OD error (``rings:ephemeris``),
+the a-priori target (``rings:target_apriori``), the epoch, the 1PPS latches of the timestamp
+unit (``rings:time``), the receiver and its NCO model (``rings:receiver``, ``rings:nco``), and
+what the channel holds (``rings:signal``).  It also names the files of a session.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from firmware_model.timestamp import TimestampConfig, latch
+from rings_payload import __version__
+from rings_payload.emulator.model import SessionModel
+from rings_payload.geometry.timebase import format_utc
+from rings_payload.recording import extension
+from rings_payload.recording.format import paths_for
+from rings_payload.scenario import Scenario
+
+FRAME = "ECI: equator and mean equinox of date (see rings_payload.timebase)"
+# (the text is data: recordings carry it, so it stays as the first recordings wrote it; the
+# module is now rings_payload.geometry.timebase)
+COUNTER_LEAD_S = 60.0  # the counter was started this long before the first 1PPS comparison
+
+
+def recording_base(scn: Scenario, j: int, k: int) -> str:
+    """File name stem of station ``j``'s recording of tone ``k``: ``SESSION_STATION_TONE``."""
+    return f"{scn.session['name']}_{scn.stations[j].id}_{scn.tones[k].name}"
+
+
+def output_paths(scn: Scenario, out_dir: Path) -> list[Path]:
+    """Every file :func:`~rings_payload.emulator.session.generate` writes into ``out_dir``."""
+    paths = [out_dir / f"{scn.session['name']}.sigmf-collection", out_dir / "truth.h5"]
+    for j in range(len(scn.stations)):
+        for k in range(len(scn.tones)):
+            paths.extend(paths_for(out_dir / recording_base(scn, j, k)))
+    return paths
+
+
+def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, start_s: float,
+                 receiver: dict, nco: dict, pps: dict) -> dict:
+    """The SigMF ``global`` object of station ``j``'s recording of tone ``k``: core fields
+    and the ``rings`` extension, from the ground's knowledge only (module docstring);
+    ``receiver``, ``nco`` and ``pps`` come from the receiver path that made the samples."""
+    scn = model.scenario
+    st, tone = scn.stations[j], scn.tones[k]
+    grid = model.eph_ground[j].t_s
+    pos, vel = model.eph_ground[j].table(grid)
+    pr = model.target_prior
+    return {
+        "core:sample_rate": sample_rate_hz,
+        "core:recorder": f"RINGS payload emulator {__version__} ({scn.receiver['model']} receiver)",
+        "core:hw": f"GEO satellite {st.id}: receive gain {scn.link['rx_gain_dbi']} dBi, "
+                   f"T_op {scn.link['ambient_temp_k'] + scn.link['sky_temp_k']} K, "
+                   f"tone channel '{tone.name}' at {tone.freq_hz:.6f} Hz",
+        "core:author": "rings-payload emulator",
+        "core:description": f"RINGS session {scn.session['name']}, station {st.id}, "
+                            f"tone {tone.name} (emulated)",
+        "core:license": "https://creativecommons.org/publicdomain/zero/1.0/",
+        "core:collection": scn.session["name"],
+        "core:extensions": [extension.DECLARATION],
+        "rings:session": scn.session["name"],
+        "rings:station_id": st.id,
+        "rings:station_index": j,
+        "rings:tone_name": tone.name,
+        "rings:tone_index": k,
+        "rings:sky_freq_hz": tone.freq_hz,
+        "rings:signal": signal_meta(tone),
+        "rings:time": {"epoch_utc": format_utc(scn.epoch), "start_s": start_s,
+                       "clock": scn.clock["preset"], "gnss_1pps": pps},
+        "rings:receiver": receiver,
+        "rings:nco": nco,
+        "rings:ephemeris": {"frame": FRAME, "t_s": grid.tolist(), "pos_m": pos.tolist(),
+                            "vel_m_per_s": vel.tolist(), "sigma_m": st.od_error_m},
+        "rings:target_apriori": {
+            "frame": FRAME, "t_s": pr.t_s.tolist(), "pos_m": pr.pos_m.tolist(),
+            "vel_m_per_s": pr.vel_m_per_s.tolist(),
+            "direction_sigma_rad": scn.target["prior_direction_error_rad"],
+            "range_sigma_m": scn.target["prior_range_error_m"]},
+    }
+
+
+def pps_meta(model: SessionModel, j: int, latches: dict | None = None) -> dict:
+    """``rings:time.gnss_1pps``: the timestamp unit's latched counter words (the ground
+    converts them), or, without ``latches``, the comparisons themselves."""
+    pps = model.pps[j]
+    cls = model.scenario.clock["gnss"] if pps is not None else "none"
+    d = {"class": cls, "sigma_s": model.gnss_sigma_s if pps is not None else None,
+         "t_s": [] if pps is None else pps[0].tolist()}
+    if latches is not None:
+        d.update(convention="latch = floor((counter_at_t0 + (T_edge - t0_s) * counter_rate_hz) "
+                            "* 2^frac_bits), T_edge the station time of the 1PPS edge of GNSS "
+                            "second t_s", **latches)
+    else:
+        d.update(convention="offset_s = station clock reading minus GNSS time at each 1PPS "
+                            "edge", offset_s=[] if pps is None else pps[1].tolist())
+    return d
+
+
+def signal_meta(tone) -> dict:
+    """``rings:signal``: what the channel holds (the correlators pick their channels by it)."""
+    if tone.modulation == "noise":
+        return {"kind": "noise", "bandwidth_hz": tone.noise_bandwidth_hz,
+                "lines": tone.noise_lines}
+    if tone.modulation == "pm-bpsk":
+        return {"kind": "pm-bpsk", "mod_index_rad": tone.mod_index_rad,
+                "symbol_rate_hz": tone.symbol_rate_hz}
+    return {"kind": "carrier"}
+
+
+def latches_for(model, j: int, counter_rate_hz: float, t0_s: float) -> dict | None:
+    """The 1PPS latches of station ``j``'s timestamp unit (None without GNSS comparisons):
+    the counter runs at ``counter_rate_hz`` (the ADC rate) with station time ``t0_s`` at
+    the counter value ``counter_at_t0``."""
+    pps = model.pps[j]
+    if pps is None:
+        return None
+    k_s, offset_s = pps
+    frac_bits = model.scenario.receiver["timestamp_frac_bits"]
+    margin = model.scenario.clock["pps_margin_s"]
+    c0 = int(round((margin + COUNTER_LEAD_S) * counter_rate_hz))
+    tsc = TimestampConfig(frac_bits, c0)
+    words = latch(tsc, k_s + offset_s, t0_s, counter_rate_hz)
+    return {"latch": words, "frac_bits": frac_bits, "counter_at_t0": c0,
+            "t0_s": t0_s, "counter_rate_hz": counter_rate_hz,
+            "quantisation_rms_s": tsc.quantisation_rms_s(counter_rate_hz)}

@@ -1,0 +1,196 @@
+"""The session model: a scenario turned into geometry, clocks, link budgets and the ground's
+knowledge -- everything the emulator knows, before any sample is made.
+
+Everything random comes from ``numpy.random.SeedSequence(scenario.seed)``, spawned into
+independent streams (orbit-determination errors, the target prior, transmitter phases,
+clocks, GNSS comparisons, and one thermal-noise stream per station and tone), so a scenario
+and seed give bit-identical files whatever the block size or the order of work.
+
+Above the line: :class:`SessionModel` knows the truth (``eph_true``, ``target_true``,
+``delay_true``, ``clocks``).  What crosses to the ground is only what the metadata writer
+(:mod:`.metadata`) puts into the recordings: the ground's orbit knowledge ``eph_ground``
+(with its OD error), the a-priori target ``target_prior``, the predicts and the NCO model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rings_payload.clocks import presets as clock_presets
+from rings_payload.clocks.gnss import GNSS_CLASSES
+from rings_payload.clocks.model import StationClock
+from rings_payload.constants import C_M_PER_S
+from rings_payload.emulator.faults import Faults
+from rings_payload.geometry.delaypoly import DelayPolynomial
+from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
+from rings_payload.geometry.orbits import (
+    IntegratedOrbit,
+    TableEphemeris,
+    circular_mean_motion_rad_per_s,
+    geo_initial_state,
+    geostationary_radius_m,
+)
+from rings_payload.geometry.target import (
+    FixedTarget,
+    SEL1Target,
+    TabulatedTarget,
+    Target,
+    perturbed_table,
+)
+from rings_payload.geometry.timebase import gmst_rad
+from rings_payload.scenario import Scenario
+from rings_payload.signal.linkbudget import LinkBudget, link_budget
+
+EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
+MARGIN_S = 30.0  # ephemeris span beyond the session on either side
+
+
+@dataclass
+class SessionModel:
+    """Geometry, truth and the ground's knowledge of one session, per station ``j`` (index in
+    ``scenario.stations``) and tone ``k``.
+
+    Attributes
+    ----------
+    eph_true, eph_ground : list
+        The true orbits (integrated, two-body + J2) and the ground's tables of them (with the
+        OD error ``od_offset_m`` on the initial state).
+    target_true, target_prior : Target
+        The target, and the ground's a-priori table of it.
+    delay_true, predicts : list of DelayPolynomial
+        Light-time delay models of each station: true, and predicted from the ground's
+        knowledge (what drives the NCOs).
+    budgets : list of list of LinkBudget
+        ``budgets[j][k]``: the link budget of tone ``k`` at station ``j``.
+    tx_phase_rad : ndarray
+        The transmitter's phase of each tone at emission time 0.
+    noise_seeds : list of SeedSequence
+        One thermal-noise stream per station and tone (:meth:`noise_rng`).
+    clocks, pps : list
+        Each station's clock (None for a perfect one) and its GNSS 1PPS comparisons
+        ``(k_s, offset_s)`` (None without GNSS).
+    gnss_sigma_s : float or None
+        1-sigma of each 1PPS comparison.
+    faults : Faults
+        The ``[faults]`` table as both receiver paths apply it.
+    """
+
+    scenario: Scenario
+    eph_true: list[IntegratedOrbit]
+    eph_ground: list[TableEphemeris]
+    od_offset_m: list[np.ndarray]
+    target_true: Target
+    target_prior: TabulatedTarget
+    delay_true: list[DelayPolynomial]
+    predicts: list[DelayPolynomial]
+    budgets: list[list[LinkBudget]]
+    tx_phase_rad: np.ndarray
+    noise_seeds: list[np.random.SeedSequence]
+    clocks: list[StationClock | None]
+    pps: list[tuple[np.ndarray, np.ndarray] | None]
+    gnss_sigma_s: float | None
+    faults: Faults
+
+    @property
+    def ids(self) -> list[str]:
+        """The station ids, in scenario order."""
+        return [s.id for s in self.scenario.stations]
+
+    def noise_rng(self, j: int, k: int) -> np.random.Generator:
+        """A new generator on the thermal-noise stream of station ``j``, tone ``k``."""
+        return np.random.default_rng(self.noise_seeds[j * len(self.scenario.tones) + k])
+
+
+def make_target(scn: Scenario) -> Target:
+    """The true target of a scenario (``[target].kind``)."""
+    tg = scn.target
+    if tg["kind"] == "sel1":  # emission times: ~5 s light time before the span
+        return SEL1Target(scn.epoch, -MARGIN_S - 60.0, scn.duration_s + MARGIN_S + 60.0)
+    return FixedTarget.from_radec(tg["ra_deg"], tg["dec_deg"], tg["range_m"])
+
+
+def delay_model(eph, target, ref, t_lo, t_hi) -> DelayPolynomial:
+    """The light-time delay of a station (``eph``) relative to ``ref``, as a piecewise
+    Chebyshev model over station times ``[t_lo, t_hi]``."""
+    return DelayPolynomial.fit(lambda t: relative_delay_s(eph, target, ref, t), t_lo, t_hi)
+
+
+def build(scn: Scenario) -> SessionModel:
+    """Geometry, truth and the ground's knowledge for a scenario (no files)."""
+    root = np.random.SeedSequence(scn.seed)
+    ss_od, ss_target, ss_tx, ss_noise, ss_clock, ss_gnss = root.spawn(6)
+    T = scn.duration_s
+    lo, hi = -MARGIN_S, T + MARGIN_S
+    g0 = gmst_rad(scn.epoch, 0.0)
+    eph_true, eph_ground, offsets = [], [], []
+    grid = lo + EPHEMERIS_STEP_S * np.arange(math.ceil((hi - lo) / EPHEMERIS_STEP_S) + 1)
+    hi = float(grid[-1])
+    for st, ss in zip(scn.stations, ss_od.spawn(len(scn.stations)), strict=True):
+        s0 = geo_initial_state(g0 + math.radians(st.longitude_deg),
+                               math.radians(st.inclination_deg), st.radius_m)
+        eph_true.append(IntegratedOrbit(s0, lo - 1, hi + 1))
+        rng = np.random.default_rng(ss)
+        r = st.radius_m or geostationary_radius_m()
+        sig = st.od_error_m / math.sqrt(3.0)
+        d = np.concatenate([rng.normal(0, sig, 3),
+                            rng.normal(0, sig * circular_mean_motion_rad_per_s(r), 3)])
+        g = IntegratedOrbit(s0 + d, lo - 1, hi + 1)
+        eph_ground.append(TableEphemeris(grid, *g.table(grid)))
+        offsets.append(d[:3])
+    target = make_target(scn)
+    r0 = np.linalg.norm(target.position_m(0.0)[0]) / C_M_PER_S
+    e_grid = np.arange(lo - r0 - 2 * EPHEMERIS_STEP_S, hi - r0 + 3 * EPHEMERIS_STEP_S,
+                       EPHEMERIS_STEP_S)
+    prior = perturbed_table(target, e_grid, scn.target["prior_direction_error_rad"],
+                            scn.target["prior_range_error_m"], np.random.default_rng(ss_target))
+    ref_t = DelayReference.at(eph_true[0], target, 0.0)
+    ref_g = DelayReference.at(eph_ground[0], prior, 0.0)
+    delay_true = [delay_model(e, target, ref_t, -2.0, T + 2.0) for e in eph_true]
+    predicts = [delay_model(e, prior, ref_g, -2.0, T + 2.0) for e in eph_ground]
+    fs = scn.receiver["channel_rate_hz"]
+    budgets = []
+    for e in eph_true:
+        rng_m = float(np.linalg.norm(e.position_m(0.0)[0] - target.position_m(-r0)[0]))
+        budgets.append([link_budget(scn.link, t.freq_hz, rng_m, fs, t.power_fraction)
+                        for t in scn.tones])
+    tx_phase = np.random.default_rng(ss_tx).uniform(0, 2 * np.pi, len(scn.tones))
+    faults = Faults.of(scn)
+    clocks, pps, sigma = _clocks(scn, faults, ss_clock, ss_gnss)
+    return SessionModel(scn, eph_true, eph_ground, offsets, target, prior, delay_true, predicts,
+                        budgets, tx_phase, ss_noise.spawn(len(scn.stations) * len(scn.tones)),
+                        clocks, pps, sigma, faults)
+
+
+def _clocks(scn: Scenario, faults: Faults, ss_clock, ss_gnss):
+    """Each station's clock and its 1PPS comparisons (the faults' clock jumps and GNSS
+    outage applied)."""
+    ck = scn.clock
+    h = clock_presets.get(ck["preset"], "[clock].preset").h
+    sigma = ck["gnss_sigma_s"]
+    if math.isnan(sigma):
+        sigma = GNSS_CLASSES[ck["gnss"]]
+    margin, T = ck["pps_margin_s"], scn.duration_s
+    clocks, pps = [], []
+    for j, (st, sc_, sg) in enumerate(zip(scn.stations, ss_clock.spawn(len(scn.stations)),
+                                          ss_gnss.spawn(len(scn.stations)), strict=True)):
+        jj = faults.clock_jumps(j)
+        if (not h and st.clock_offset_s == 0 and st.clock_rate == 0
+                and st.clock_drift_per_s == 0 and jj is None):
+            clocks.append(None)
+            pps.append(None)
+            continue
+        c = StationClock(h, -margin - 5.0, T + margin + 5.0, np.random.default_rng(sc_),
+                         st.clock_offset_s, st.clock_rate, st.clock_drift_per_s, jj)
+        clocks.append(c)
+        if sigma is None:
+            pps.append(None)
+            continue
+        k, z = c.comparisons(-margin, T + margin, sigma, np.random.default_rng(sg))
+        keep = faults.gnss_visible(j, k)  # no 1PPS edges while GNSS is lost
+        if not keep.all():
+            k, z = k[keep], z[keep]
+        pps.append((k, z))
+    return clocks, pps, sigma

@@ -1,0 +1,83 @@
+"""Tuning, timing and NCO schedules of one station's firmware receiver for a session.
+
+* **Tuning.**  The first LO is fixed for the session at ``lo_freq_hz`` (or, when 0, the
+  tones' mean sky frequency shifted by the predicted Doppler at mid-session, rounded to
+  ``lo_step_hz``); tone ``k`` lands at ``f_IF,k = f_k - f_LO``.  Each channel's NCO follows
+  ``f_IF,k - f_k d(dtau_pred)/dT`` from the ground's predicts, one polynomial per
+  ``nco_update_s`` (:class:`firmware_model.nco.NcoSchedule`), started on the predicted phase.
+* **Timing.**  ADC sample ``n`` is taken at station time ``T_n = T_0 + n / f_adc``;
+  ``T_0`` puts recorded sample ``m`` at ``m / f_ch`` (firmware_model/README.md, timing).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from firmware_model.nco import NcoSchedule
+from firmware_model.receiver import FirmwareConfig
+from rings_payload.errors import ScenarioError
+from rings_payload.scenario import firmware_config
+
+
+@dataclass
+class StationPlan:
+    """Station ``j``'s receiver for the session: its firmware configuration, ADC rate, first
+    LO, each tone's IF, the station time ``t_adc0_s`` of ADC sample 0, the ADC samples to run
+    and channel samples they give, and each channel's NCO schedule."""
+
+    config: FirmwareConfig
+    adc_rate_hz: float
+    lo_freq_hz: float
+    if_hz: list[float]
+    t_adc0_s: float
+    n_adc: int
+    n_out: int
+    schedules: list[NcoSchedule]
+
+
+def plan_station(model, j: int) -> StationPlan:
+    """Tuning, timing and NCO schedules of station ``j`` (see module docstring)."""
+    scn = model.scenario
+    rx = scn.receiver
+    cfg = firmware_config(rx)
+    fs_ch = rx["channel_rate_hz"]
+    D = cfg.decimation
+    fs = fs_ch * D
+    T = scn.duration_s
+    n_out = int(round(T * fs_ch))
+    pred = model.predicts[j]
+    freqs = np.array([t.freq_hz for t in scn.tones])
+    rate_mid = float(pred(np.array([0.5 * T]), deriv=1)[0])
+    lo = rx["lo_freq_hz"]
+    if lo == 0.0:
+        step = rx["lo_step_hz"]
+        lo = round(float(np.mean(freqs)) * (1.0 - rate_mid) / step) * step
+    if_hz = [float(f - lo) for f in freqs]
+    k0 = cfg.first_output
+    t0 = -((k0 * D + cfg.centre_offset_samples) / fs)
+    n_adc = (k0 + n_out) * D
+    interval = int(round(rx["nco_update_s"] * fs))
+    n_int = -(-n_adc // interval) + 1
+    t_chk = np.linspace(t0, t0 + n_adc / fs, 9)
+    rates = pred(t_chk, deriv=1)
+    edge = 0.5 * fs - 0.5 * fs_ch  # the channel must fit inside the ADC band
+    schedules = []
+    for k, tone in enumerate(scn.tones):
+        f_nco = if_hz[k] - tone.freq_hz * rates
+        if np.max(np.abs(f_nco)) > edge:
+            raise ScenarioError(
+                f"{scn.source}: tone {tone.name!r} at station {scn.stations[j].id} sits at "
+                f"{np.max(np.abs(f_nco)):.0f} Hz from the LO ({lo:.0f} Hz) during the session; "
+                f"accepted: within +/-{edge:.0f} Hz (half the ADC rate {fs:g} Hz less half a "
+                "channel) -- raise [receiver].cic_ratio or set lo_freq_hz")
+        f, fk = tone.freq_hz, if_hz[k]
+
+        def freq_at(n, f=f, fk=fk):
+            return fk - f * pred(t0 + np.asarray(n, dtype=float) / fs, deriv=1)
+
+        # start the NCO on the predicted phase: acc/2^W - f_IF T = -f dtau_pred(T) at T_0
+        ph0 = (fk * t0 - float(pred.cycles(f, np.array([t0]))[0])) % 1.0
+        schedules.append(NcoSchedule.from_frequency(cfg.nco, freq_at, fs, interval, n_int, ph0))
+    return StationPlan(cfg, fs, float(lo), if_hz, t0, n_adc, n_out, schedules)

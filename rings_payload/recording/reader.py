@@ -1,0 +1,251 @@
+"""SigMF reader: parses and validates the metadata, checks the ``rings`` extension, and reads
+the samples (raw integers, no autoscaling; sigmf-python would scale by 2^-(N-1)).
+Nanosecond ``core:datetime`` digits are parsed here, since ``sigmf``'s parser stops at
+microseconds.  :class:`Recording` is the ground's one view of a recording: typed accessors
+for the fields of the ``rings`` extension and the capture index maps."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+
+from rings_payload.errors import RecordingError, ScenarioError
+from rings_payload.geometry.timebase import parse_utc
+from rings_payload.recording import extension, indexmap
+from rings_payload.recording.format import DATATYPES, validate_meta
+from rings_payload.recording.nco import nco_from_meta
+
+
+@dataclass
+class Recording:
+    """An opened recording: validated metadata and memory-mapped samples."""
+
+    meta_path: Path
+    data_path: Path
+    meta: dict
+    start: np.datetime64
+
+    @property
+    def glob(self) -> dict:
+        """The SigMF ``global`` object."""
+        return self.meta["global"]
+
+    @property
+    def datatype(self) -> str:
+        """``core:datatype``, one of :data:`~rings_payload.recording.format.DATATYPES`."""
+        return self.glob["core:datatype"]
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """``core:sample_rate``."""
+        return float(self.glob["core:sample_rate"])
+
+    # the rings extension (rings.sigmf-ext.md), typed
+    @property
+    def start_s(self) -> float:
+        """``rings:time.start_s``: station time of stream index 0, s from the epoch."""
+        return float(self.glob["rings:time"]["start_s"])
+
+    @property
+    def epoch_utc(self) -> str:
+        """``rings:time.epoch_utc``: the session epoch every time is counted from."""
+        return self.glob["rings:time"]["epoch_utc"]
+
+    @property
+    def gnss_1pps(self) -> dict:
+        """``rings:time.gnss_1pps``: the 1PPS comparisons (or the latches they came from);
+        empty where the recording has none."""
+        return self.glob["rings:time"].get("gnss_1pps") or {}
+
+    @property
+    def station_id(self) -> str:
+        """``rings:station_id``."""
+        return self.glob["rings:station_id"]
+
+    @property
+    def tone_name(self) -> str:
+        """``rings:tone_name``."""
+        return self.glob["rings:tone_name"]
+
+    @property
+    def sky_freq_hz(self) -> float:
+        """``rings:sky_freq_hz``: sky frequency of the channel's tone."""
+        return float(self.glob["rings:sky_freq_hz"])
+
+    @functools.cached_property
+    def nco(self):
+        """The NCO model the receiver logged (``rings:nco``), whose phase the ground removes:
+        :func:`~rings_payload.recording.nco.nco_from_meta`."""
+        return nco_from_meta(self.glob["rings:nco"])
+
+    def global_at(self, idx) -> np.ndarray:
+        """Stream indices of file samples ``idx`` (:func:`.indexmap.global_at`)."""
+        return indexmap.global_at(self, idx)
+
+    def file_at(self, g) -> np.ndarray:
+        """File samples of stream indices ``g``, -1 where lost (:func:`.indexmap.file_at`)."""
+        return indexmap.file_at(self, g)
+
+    def sample_times(self, start: int, count: int) -> np.ndarray:
+        """Station times of file samples ``start ..`` (:func:`.indexmap.sample_times`)."""
+        return indexmap.sample_times(self, start, count)
+
+    def close(self) -> None:
+        """Close the data file if :meth:`read` opened it (a later read reopens it)."""
+        fh = self.__dict__.pop("_fh", None)
+        if fh is not None:
+            fh.close()
+
+    def __del__(self):
+        self.close()
+
+    @functools.cached_property
+    def n_samples(self) -> int:
+        dt, nc = DATATYPES[self.datatype]
+        return os.path.getsize(self.data_path) // (dt.itemsize * nc)
+
+    def read(self, start: int, count: int, out: np.ndarray | None = None) -> np.ndarray:
+        """The interleaved components of samples ``start .. start+count-1`` (no scaling),
+        read from the file (not memory-mapped: pages read stay out of the process's
+        resident set, so memory does not grow with what has been read).  ``out``: a
+        contiguous buffer of the file's component type to read into (its first
+        components are returned), to save allocating one per read."""
+        dt, nc = DATATYPES[self.datatype]
+        start = max(0, int(start))
+        count = max(0, min(int(count), self.n_samples - start))
+        fh = self.__dict__.get("_fh")
+        if fh is None:
+            fh = self.__dict__["_fh"] = open(self.data_path, "rb")  # noqa: SIM115
+        fh.seek(start * nc * dt.itemsize)
+        if out is None or out.dtype != dt or out.size < nc * count:
+            return np.fromfile(fh, dtype=dt, count=nc * count)
+        view = out[: nc * count]
+        got = fh.readinto(memoryview(view).cast("B"))
+        return view[: got // dt.itemsize]
+
+    @functools.cached_property
+    def _segments(self) -> list[tuple[int, int, int]]:
+        return self._read_segments()
+
+    def segments(self) -> list[tuple[int, int, int]]:
+        """:meth:`_read_segments`, parsed once."""
+        return self._segments
+
+    def _read_segments(self) -> list[tuple[int, int, int]]:
+        """Contiguous runs of the recording as ``(sample_start, global_index, count)``.
+
+        Each SigMF capture starts a run: ``core:sample_start`` is its first sample in the
+        data file, ``core:global_index`` that sample's index in the payload's uninterrupted
+        sample stream (default: equal to ``sample_start``).  A jump of ``global_index``
+        beyond the previous run's end is data the payload lost (frames dropped)."""
+        caps = self.meta.get("captures") or [{}]
+        n = self.n_samples
+        out = []
+        for i, c in enumerate(caps):
+            s0 = int(c.get("core:sample_start", 0))
+            g0 = int(c.get("core:global_index", s0))
+            s1 = int(caps[i + 1].get("core:sample_start", n)) if i + 1 < len(caps) else n
+            if s1 > s0:
+                out.append((s0, g0, s1 - s0))
+        return out
+
+    def samples(self, start: int, count: int) -> np.ndarray:
+        """``count`` complex samples from ``start`` (complex128, in recorded units)."""
+        r = self.read(start, count).astype(np.float64)
+        return r[0::2] + 1j * r[1::2]
+
+
+def load_meta(meta_path: Path) -> dict:
+    """Parse a ``.sigmf-meta`` file; a missing, unreadable or non-SigMF file is one line."""
+    try:
+        meta = json.loads(Path(meta_path).read_text(encoding="utf-8"))
+    except FileNotFoundError as e:
+        raise RecordingError(f"{meta_path}: no such file") from e
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise RecordingError(f"{meta_path}: not readable JSON metadata: {e}") from e
+    if not isinstance(meta, dict) or not isinstance(meta.get("global"), dict):
+        raise RecordingError(f"{meta_path}: no 'global' object; not SigMF metadata")
+    return meta
+
+
+def check_schema(meta: dict, meta_path: Path) -> None:
+    """:func:`validate_meta`, its failure as one line naming the JSON path."""
+    try:
+        validate_meta(meta)
+    except (ValueError, jsonschema.exceptions.ValidationError) as e:
+        where = getattr(e, "json_path", "")
+        msg = getattr(e, "message", str(e)).splitlines()[0]
+        if len(msg) > 160:
+            msg = msg[:157] + "..."
+        at = f" at {where}" if where else ""
+        raise RecordingError(f"{meta_path}: fails the SigMF schema{at}: {msg}") from e
+
+
+def open_recording(meta_path: str | Path, verify_hash: bool = True) -> Recording:
+    """Open and validate one recording; every problem is a one-line :class:`RecordingError`."""
+    meta_path = Path(meta_path)
+    if not meta_path.name.endswith(".sigmf-meta"):
+        raise RecordingError(f"{meta_path}: not a .sigmf-meta file")
+    meta = load_meta(meta_path)
+    glob = meta["global"]
+    exts = glob.get("core:extensions", [])
+    decl = [x.get("name") for x in exts if isinstance(x, dict)] if isinstance(exts, list) else []
+    if extension.NAME not in decl:
+        raise RecordingError(f"{meta_path}: the 'rings' extension is not declared in "
+                             "core:extensions; this is not a RINGS recording")
+    check_schema(meta, meta_path)
+    if glob.get("core:datatype") not in DATATYPES:
+        raise RecordingError(
+            f"{meta_path}: core:datatype = {glob.get('core:datatype')!r}; accepted: "
+            + ", ".join(DATATYPES))
+    if "core:sample_rate" not in glob:
+        raise RecordingError(f"{meta_path}: core:sample_rate missing")
+    problems = extension.check_global(glob, str(meta_path))
+    if problems:
+        raise RecordingError(problems[0])
+    caps = meta.get("captures") or []
+    if not caps or "core:datetime" not in caps[0]:
+        raise RecordingError(f"{meta_path}: the first capture has no core:datetime")
+    try:
+        start = parse_utc(caps[0]["core:datetime"], f"{meta_path}: captures[0].core:datetime")
+    except ScenarioError as e:
+        raise RecordingError(str(e)) from e
+    data_path = meta_path.with_name(meta_path.name[: -len(".sigmf-meta")] + ".sigmf-data")
+    if not data_path.exists():
+        raise RecordingError(f"{data_path}: data file missing (named by {meta_path.name})")
+    dt, nc = DATATYPES[glob["core:datatype"]]
+    size = os.path.getsize(data_path)
+    if size % (dt.itemsize * nc):
+        raise RecordingError(f"{data_path}: size {size} B is not a whole number of "
+                             f"{glob['core:datatype']} samples ({dt.itemsize * nc} B each)")
+    if verify_hash and "core:sha512" in glob:
+        verify_sha512(data_path, glob["core:sha512"], meta_path)
+    return Recording(meta_path, data_path, meta, start)
+
+
+_VERIFIED: set[tuple] = set()  # (path, size, mtime_ns, sha512) this process has checked
+
+
+def verify_sha512(data_path: Path, expected: str, meta_path: Path, cache: bool = True) -> None:
+    """Check a data file against its ``core:sha512``.  A file this process has already
+    verified and that is unchanged since (same size and modification time) is not read
+    again (``cache=False`` reads it anyway)."""
+    st = os.stat(data_path)
+    key = (str(Path(data_path).resolve()), st.st_size, st.st_mtime_ns, expected)
+    if cache and key in _VERIFIED:
+        return
+    h = hashlib.sha512()
+    with open(data_path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 22), b""):
+            h.update(chunk)
+    if h.hexdigest() != expected:
+        raise RecordingError(f"{data_path}: SHA-512 does not match core:sha512 in "
+                             f"{Path(meta_path).name}; the data file is corrupt or was replaced")
+    _VERIFIED.add(key)

@@ -1,0 +1,79 @@
+"""SigMF writer: streams sample blocks to ``NAME.sigmf-data`` (through a temporary file,
+renamed when complete), hashes them on the way (``core:sha512``), then writes
+``NAME.sigmf-meta`` atomically after checking it against the sigmf-python schema."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+from sigmf import __specification__ as SIGMF_VERSION
+
+from rings_payload.errors import RecordingError
+from rings_payload.recording.format import DATATYPES, paths_for, validate_meta
+from rings_payload.util import jsontext
+from rings_payload.util.atomic import _UMASK, refuse_existing, write_text_atomic
+
+
+class RecordingWriter:
+    """Stream samples into a SigMF recording; call :meth:`finish` with the metadata."""
+
+    def __init__(self, base: str | Path, datatype: str, force: bool = False):
+        if datatype not in DATATYPES:
+            raise RecordingError(f"datatype {datatype!r}: accepted: {', '.join(DATATYPES)}")
+        self.data_path, self.meta_path = paths_for(base)
+        refuse_existing([self.data_path, self.meta_path], force)
+        self.force = force
+        self.datatype = datatype
+        self._dtype, self._ncomp = DATATYPES[datatype]
+        self.data_path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.data_path.name}.", suffix=".tmp",
+                                   dir=self.data_path.parent)
+        self._tmp = Path(tmp)
+        self._fh = os.fdopen(fd, "wb")
+        self._sha = hashlib.sha512()
+        self.samples_written = 0
+
+    def write(self, block: np.ndarray) -> None:
+        """Append samples: interleaved integers for ``ci*``, complex for ``cf32_le``."""
+        if self.datatype == "cf32_le":
+            raw = np.ascontiguousarray(block, dtype=np.complex64).view(np.float32).astype("<f4")
+        else:
+            raw = np.ascontiguousarray(block).astype(self._dtype)
+        b = raw.tobytes()
+        self._fh.write(b)
+        self._sha.update(b)
+        self.samples_written += raw.size // self._ncomp
+
+    def finish(self, global_fields: dict, captures: list, annotations: list) -> Path:
+        self._fh.close()
+        meta = {
+            "global": {
+                "core:datatype": self.datatype,
+                "core:version": SIGMF_VERSION,
+                "core:sha512": self._sha.hexdigest(),
+                "core:num_channels": 1,
+                **global_fields,
+            },
+            "captures": captures,
+            "annotations": annotations,
+        }
+        try:
+            validate_meta(meta)
+        except (ValueError, jsonschema.exceptions.ValidationError) as e:  # a programming error
+            self.abort()
+            raise RecordingError(f"{self.meta_path}: metadata fails the SigMF schema: {e}") from e
+        os.chmod(self._tmp, 0o666 & ~_UMASK)
+        os.replace(self._tmp, self.data_path)
+        write_text_atomic(self.meta_path, jsontext.dumps(meta), force=self.force)
+        return self.meta_path
+
+    def abort(self) -> None:
+        """Discard the partial data file."""
+        if not self._fh.closed:
+            self._fh.close()
+        self._tmp.unlink(missing_ok=True)
