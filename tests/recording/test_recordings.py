@@ -19,7 +19,7 @@ from rings_payload.recording import extension
 from rings_payload.recording.collection import read_collection
 from rings_payload.recording.reader import open_recording
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_recordings_open_and_validate_with_sigmf(default_run):

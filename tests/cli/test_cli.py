@@ -13,7 +13,7 @@ from click.testing import CliRunner
 from rings_payload.cli import main
 from rings_payload.scenario import default_text
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _short_toml(tmp_path, seconds=5.0):
