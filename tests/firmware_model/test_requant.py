@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+from fractions import Fraction
+
 import numpy as np
 import pytest
 
-from firmware_model.requant import requantise
+from firmware_model.requant import GAIN_FRAC_BITS, gain_word, requantise, requantise_int
 
 
 def test_rounding_and_saturation():
@@ -30,3 +33,41 @@ def test_sqnr_of_full_scale_sine(bits):
     assert sqnr_db == pytest.approx(6.02 * bits + 1.76, abs=0.15)
     if bits >= 12:  # the uniform-error model needs many levels per period of the sine
         assert np.mean(err**2) == pytest.approx(1 / 12, rel=0.02)
+
+
+def _requant_ref(x: np.ndarray, gain: int, bits: int) -> tuple[list[int], int]:
+    """Exact rational reference: round half away from zero of x gain / 2^16, then clip."""
+    full = (1 << (bits - 1)) - 1
+    out, nsat = [], 0
+    for v in x.tolist():
+        t = Fraction(v * gain, 1 << GAIN_FRAC_BITS)
+        r = math.floor(abs(t) + Fraction(1, 2))
+        r = r if t >= 0 else -r
+        if abs(r) > full:
+            nsat += 1
+            r = full if r > 0 else -full
+        out.append(r)
+    return out, nsat
+
+
+def test_requantise_int_rounding_and_saturation():
+    """Integer requantiser: y = sat(rhaz(x G, 16)).  Constructed ties round away from zero
+    (G = 1/2), symmetric saturation (the most negative code never appears), counted per
+    component; random words and gains against an exact rational reference."""
+    x = np.array([1, -1, 3, -3, 2, -2, 0, 5, -5], dtype=np.int64)
+    q, sat = requantise_int(x, 1 << 15, 16)
+    assert q.dtype == np.int16 and sat == 0
+    assert q.tolist() == [1, -1, 2, -2, 1, -1, 0, 3, -3]
+    x = np.array([126, 127, 128, -127, -128, -129, 10**6, -(10**6)], dtype=np.int64)
+    q, sat = requantise_int(x, 1 << 16, 8)
+    assert q.dtype == np.int8
+    assert q.tolist() == [126, 127, 127, -127, -127, -127, 127, -127] and sat == 5
+    rng = np.random.default_rng(5)
+    for bits in (8, 16):
+        x = rng.integers(-(1 << 24), 1 << 24, 4000)
+        gain = gain_word(1.7 * 2.0 ** (bits - 25))  # a few per cent saturate
+        q, sat = requantise_int(x, gain, bits)
+        want, nsat = _requant_ref(x, gain, bits)
+        assert q.tolist() == want and sat == nsat
+        assert 0 < nsat < x.size
+    assert gain_word(0.25) == 1 << 14 and gain_word(1e-9) == 1
