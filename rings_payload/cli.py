@@ -103,28 +103,28 @@ def scenario_check(file):
 def _describe(sc) -> str:
     from rings_payload.signal.linkbudget import link_budget
 
-    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target["range_m"],
-                     sc.receiver["channel_rate_hz"], sc.tones[0].power_fraction)
+    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target.range_m,
+                     sc.receiver.channel_rate_hz, sc.tones[0].power_fraction)
     snr = (f"{lb.snr_per_sample_db:.2f} dB per sample (override)" if lb.snr_override_db is not None
            else f"{lb.snr_per_sample_db:.2f} dB per sample from the link budget")
     tones = ", ".join(f"{t.name} {t.freq_hz / 1e9:.6f} GHz" for t in sc.tones)
     sts = ", ".join(f"{s.id} at {s.longitude_deg:+.1f} deg" for s in sc.stations)
-    return (f"  session {sc.session['name']}: {sc.duration_s:g} s from {sc.session['epoch_utc']}, "
-            f"seed {sc.seed}\n  stations: {sts}\n  target: {sc.target['kind']}\n"
+    return (f"  session {sc.session.name}: {sc.duration_s:g} s from {sc.session.epoch_utc}, "
+            f"seed {sc.seed}\n  stations: {sts}\n  target: {sc.target.kind}\n"
             f"  tones: {tones}\n  link: S = {lb.received_power_dbw:.2f} dBW, "
             f"N_T = {lb.noise_power_dbw:.2f} dBW, {snr}\n"
-            f"  receiver: {sc.receiver['model']}, {sc.receiver['channel_rate_hz']:g} Hz, "
-            f"{sc.receiver['output_datatype']}" + _describe_firmware(sc.receiver))
+            f"  receiver: {sc.receiver.model}, {sc.receiver.channel_rate_hz:g} Hz, "
+            f"{sc.receiver.output_datatype}" + _describe_firmware(sc.receiver))
 
 
-def _describe_firmware(rx: dict) -> str:
-    if rx["model"] != "firmware":
+def _describe_firmware(rx) -> str:
+    if rx.model != "firmware":
         return ""
     from rings_payload.scenario import firmware_config
 
     cfg = firmware_config(rx)
     adc = f"{cfg.adc.bits}-bit {cfg.adc.mode}"
-    return (f"; ADC {adc} at {rx['channel_rate_hz'] * cfg.decimation:g} Hz, CIC N={cfg.cic.order} "
+    return (f"; ADC {adc} at {rx.channel_rate_hz * cfg.decimation:g} Hz, CIC N={cfg.cic.order} "
             f"R={cfg.cic.ratio}, FIR {cfg.fir.taps} taps /{cfg.fir.decimation}, NCO "
             f"{cfg.nco.acc_bits}-bit (table {cfg.nco.lut_addr_bits}x{cfg.nco.lut_amp_bits} bits)")
 
@@ -142,7 +142,7 @@ def _load_scenario(path, seed):
 def _generate(sc, out, force, quiet):
     from rings_payload.emulator.session import generate
 
-    n = int(round(sc.duration_s * sc.receiver["channel_rate_hz"]))
+    n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
     total = n * len(sc.stations) * len(sc.tones)
     with _progress(total, "emulating", quiet) as bar:
         return generate(sc, out, force=force, progress=bar.update)
@@ -438,13 +438,13 @@ def demo(out, seed, force, quiet):
     from rings_payload.signal.linkbudget import link_budget
 
     sc = _load_scenario(None, seed)
-    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target["range_m"],
-                     sc.receiver["channel_rate_hz"])
+    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target.range_m,
+                     sc.receiver.channel_rate_hz)
     click.echo("RINGS demo: the paper's default scenario (rings scenario default)")
     click.echo(f"  link budget (Friis, paper Table 1 inputs): S = {lb.received_power_dbw:.2f} dBW "
                f"(paper prints -169.5), N_T = {lb.noise_power_dbw:.2f} dBW (paper -174), "
                f"SNR = {lb.snr_db:.2f} dB (paper 4.5)")
-    n = int(round(sc.duration_s * sc.receiver["channel_rate_hz"]))
+    n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
     crlb = math.sqrt(1.0 / (n * 10 ** (lb.snr_per_sample_db / 10)))
     click.echo(f"  expected differential phase CRLB (1/(N SNR))^1/2 = {crlb:.3e} rad "
                f"for N = {n}")

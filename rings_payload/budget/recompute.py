@@ -69,8 +69,8 @@ def geometry(scn: Scenario) -> tuple[float, float]:
 
 
 def snr_per_sample(scn: Scenario) -> float:
-    lb = link_budget(scn.link, scn.tones[0].freq_hz, scn.target["range_m"],
-                     scn.receiver["channel_rate_hz"], scn.tones[0].power_fraction)
+    lb = link_budget(scn.link, scn.tones[0].freq_hz, scn.target.range_m,
+                     scn.receiver.channel_rate_hz, scn.tones[0].power_fraction)
     return undb(lb.snr_per_sample_db)
 
 
@@ -84,28 +84,28 @@ def group_delay_sigma_s(phase_sigma_rad: float, spacing_hz: float) -> float:
 
 def clock_residual_s(scn: Scenario) -> float:
     """Predicted differential clock residual after the GNSS fit (both stations alike)."""
-    h = clock_presets.get(scn.clock["preset"], "[clock].preset").h
-    sigma = scn.clock["gnss_sigma_s"]
+    h = clock_presets.get(scn.clock.preset, "[clock].preset").h
+    sigma = scn.clock.gnss_sigma_s
     if math.isnan(sigma):
-        sigma = GNSS_CLASSES[scn.clock["gnss"]] or 0.0
+        sigma = GNSS_CLASSES[scn.clock.gnss] or 0.0
     w = min(best_window_s(h, sigma, scn.duration_s), _comparison_span_s(scn))
     return math.sqrt(2.0) * predicted_residual_s(h, sigma, w, scn.duration_s)
 
 
 def _comparison_span_s(scn: Scenario) -> float:
     """The correction interval cannot exceed the span of recorded 1PPS comparisons."""
-    return scn.duration_s + 2.0 * scn.clock["pps_margin_s"]
+    return scn.duration_s + 2.0 * scn.clock.pps_margin_s
 
 
 def gnss_timestamp_s(scn: Scenario) -> float:
     """Predicted differential residual from GNSS noise and timestamp quantisation alone
     (a noiseless clock): white comparison noise plus the latch's uniform quantisation."""
-    sigma = scn.clock["gnss_sigma_s"]
+    sigma = scn.clock.gnss_sigma_s
     if math.isnan(sigma):
-        sigma = GNSS_CLASSES[scn.clock["gnss"]] or 0.0
+        sigma = GNSS_CLASSES[scn.clock.gnss] or 0.0
     rx = scn.receiver
-    fs = rx["channel_rate_hz"] * rx["cic_ratio"] * rx["fir_decimation"]
-    q = 2.0 ** -rx["timestamp_frac_bits"] / fs / math.sqrt(12.0)
+    fs = rx.channel_rate_hz * rx.cic_ratio * rx.fir_decimation
+    q = 2.0 ** -rx.timestamp_frac_bits / fs / math.sqrt(12.0)
     s = math.hypot(sigma, q)
     w = min(best_window_s({}, s, scn.duration_s), _comparison_span_s(scn))
     return math.sqrt(2.0) * predicted_residual_s({}, s, w, scn.duration_s)
@@ -127,10 +127,10 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     b_m, th = geom or geometry(scn)
     f0 = scn.tones[0].freq_hz
     rx = scn.receiver
-    fs = rx["channel_rate_hz"]
+    fs = rx.channel_rate_hz
     n2 = scn.duration_s * fs
     snr = snr_per_sample(scn)
-    lb = link_budget(scn.link, f0, scn.target["range_m"], fs, scn.tones[0].power_fraction)
+    lb = link_budget(scn.link, f0, scn.target.range_m, fs, scn.tones[0].power_fraction)
     out: dict = {}
 
     out["link.received_power"] = (lb.received_power_dbw, "Friis on the scenario's link inputs")
@@ -166,7 +166,7 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     out["table.snr_wide"] = (group_delay_sigma_s(c2, wide),
                              f"tones at +{plan} MHz from the carrier (ladder ratio 20)")
     # clocks
-    rb = clock_presets.get(scn.clock["preset"], "[clock].preset")
+    rb = clock_presets.get(scn.clock.preset, "[clock].preset")
     sy = float(sigma_y(rb.h, 1000.0)) if rb.h else 0.0
     span = STATED["clock_span_s"]
     out["clock.rb_drift_1h"] = (sy * span, f"sigma_y(1000 s) = {sy:.3g} of preset "
@@ -179,8 +179,8 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     out["clock.cs_cycles_1h"] = (f0 * cs, "")
     out["clock.cs_residual_phase"] = (2 * math.pi * f0 * STATED["cs_residual_s"], "")
     out["table.clock"] = (clock_residual_s(scn),
-                          f"predicted for preset {scn.clock['preset']} with GNSS "
-                          f"{scn.clock['gnss']} at the best correction interval, "
+                          f"predicted for preset {scn.clock.preset} with GNSS "
+                          f"{scn.clock.gnss} at the best correction interval, "
                           f"{scn.duration_s:g} s sessions")
     out["clock.residual_phase"] = (2 * math.pi * f0 * STATED["clock_residual_s"],
                                    "2 pi f0 x 300 ps is 60 rad; 20 rad is the 100 ps of "

@@ -212,7 +212,7 @@ def run(scn: Scenario, sessions: int, seed: int = 0, scheduler: str | None = Non
     dop = doppler_table(measure=True) if doppler else None
     rows = rows_for(scn, summary, dop)
     meta = {"scenario": scn.source, "seed": seed, "sessions_per_source": sessions,
-            "sources": list(sources), "receiver": scn.receiver["model"],
+            "sources": list(sources), "receiver": scn.receiver.model,
             "scheduler": scheduler or (f"LocalCluster({workers})" if workers > 0 else "serial"),
             "rings_version": __version__}
     return {"rows": rows, "results": results, "summary": summary, "meta": meta}

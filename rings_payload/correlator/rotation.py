@@ -88,8 +88,8 @@ def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, coef, tol, outf, fix_idx, fi
     -- or, if ``fix_idx[i] >= 0`` (a block that failed its check), copied from that row of
     ``fix``.  The fit meets the anchors within ``tol / 2``; the other half goes to the
     recursion: where the row-phasor cross term stays below it
-    (:func:`rings_payload.numerics.phasor.rows_error`) :func:`~rings_payload.numerics.phasor.rows_mul` runs,
-    else the exact quadratic chains.  (FMA contraction only, no reassociation: reproducible
+    (:func:`rings_payload.numerics.phasor.rows_error`)
+    :func:`~rings_payload.numerics.phasor.rows_mul` runs, else the exact quadratic chains.  (FMA contraction only, no reassociation: reproducible
     on a machine.)"""
     col = np.empty((2, ROW))
     out = outf.view(np.complex128)

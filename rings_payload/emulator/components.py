@@ -37,7 +37,7 @@ def sky_components(scn, k: int, delay, amplitude: float,
     Gaussian, noise-like signal with a flat band (its lines do not fall on a grid, so its
     autocorrelation has no repeat within a session)."""
     t = scn.tones[k]
-    y = scn.target["frac_freq_offset"]
+    y = scn.target.frac_freq_offset
     if t.modulation != "noise":
         return [SkyTone(t.freq_hz, delay, amplitude, y, phase_rad, **telemetry(scn, k))], [0.0]
     rng = np.random.default_rng(np.random.SeedSequence(scn.seed, spawn_key=(0x9A5A, k)))

@@ -145,16 +145,16 @@ def fast_channel(model, j: int, k: int, w: RecordingWriter, progress=None) -> di
     annotations, as :func:`~rings_payload.emulator.payload.run_station` does per channel."""
     scn = model.scenario
     rcv = scn.receiver
-    fs, dec, T = rcv["channel_rate_hz"], rcv["decimation"], scn.duration_s
+    fs, dec, T = rcv.channel_rate_hz, rcv.decimation, scn.duration_s
     n_out = int(round(T * fs))
-    block = rcv["block_samples"]
+    block = rcv.block_samples
     tone = scn.tones[k]
     snr = undb(model.budgets[j][k].snr_per_sample_db)
-    eta = efficiency(AdcConfig(rcv["adc_bits"], rcv["adc_encoding"], rcv["adc_mode"],
-                               rcv["adc_rms_fraction"]))
-    thermal = 1.0 / eta if scn.noise["thermal"] else 0.0
-    nco = NcoModel.from_predicts(tone.freq_hz, model.predicts[j], 0.0, rcv["nco_update_s"], T)
-    rx = FastReceiver(fs, dec, nco, rcv["output_datatype"], rcv["agc_rms_fraction"],
+    eta = efficiency(AdcConfig(rcv.adc_bits, rcv.adc_encoding, rcv.adc_mode,
+                               rcv.adc_rms_fraction))
+    thermal = 1.0 / eta if scn.noise.thermal else 0.0
+    nco = NcoModel.from_predicts(tone.freq_hz, model.predicts[j], 0.0, rcv.nco_update_s, T)
+    rx = FastReceiver(fs, dec, nco, rcv.output_datatype, rcv.agc_rms_fraction,
                       input_power=snr + thermal, adc_efficiency=eta)
     # components at their offsets from the channel's LO (a noise source's lines), as IFs
     sky, sky_if = sky_components(scn, k, model.delay_true[j], math.sqrt(snr),

@@ -29,20 +29,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rings_payload.scenario import FaultTable
+
 
 @dataclass(frozen=True)
 class Faults:
     """What the ``[faults]`` table does, station by station (see the module docstring)."""
 
-    table: dict
+    table: FaultTable
     station_index: int
 
     @classmethod
     def of(cls, scn) -> Faults:
-        """The faults of scenario ``scn`` (its ``[faults]`` table, validated)."""
-        st = scn.faults.get("station", "")
+        """The faults of scenario ``scn`` (its ``[faults]`` section, validated)."""
+        st = scn.faults.station
         j = [s.id for s in scn.stations].index(st) if st else 1
-        return cls(dict(scn.faults), j)
+        return cls(scn.faults, j)
 
     def hits(self, j: int) -> bool:
         """True where station ``j`` is the faulty one."""
@@ -50,37 +52,37 @@ class Faults:
 
     def rng(self, j: int) -> np.random.Generator:
         """Station ``j``'s fault stream (a new generator at its first draw)."""
-        return np.random.default_rng(np.random.SeedSequence(self.table["seed"], spawn_key=(j,)))
+        return np.random.default_rng(np.random.SeedSequence(self.table.seed, spawn_key=(j,)))
 
     def clock_jumps(self, j: int) -> tuple[float, float, float, float] | None:
         """``(step_s, step_at_s, freq_step, freq_step_at_s)`` of station ``j``'s clock, or None
         where its clock does not jump."""
         fl = self.table
-        jumps = (fl["clock_step_s"], fl["clock_step_at_s"], fl["clock_freq_step"],
-                 fl["clock_freq_step_at_s"])
+        jumps = (fl.clock_step_s, fl.clock_step_at_s, fl.clock_freq_step,
+                 fl.clock_freq_step_at_s)
         return jumps if self.hits(j) and (jumps[0] or jumps[2]) else None
 
     def gnss_visible(self, j: int, k_s: np.ndarray) -> np.ndarray:
         """Mask of the 1PPS comparisons (GNSS seconds ``k_s``) station ``j`` makes: all but
         those inside the GNSS outage."""
         fl = self.table
-        if not (self.hits(j) and fl["gnss_outage_s"] > 0):
+        if not (self.hits(j) and fl.gnss_outage_s > 0):
             return np.ones(np.shape(k_s), dtype=bool)
-        a = fl["gnss_outage_start_s"]
-        return (k_s < a) | (k_s >= a + fl["gnss_outage_s"])
+        a = fl.gnss_outage_start_s
+        return (k_s < a) | (k_s >= a + fl.gnss_outage_s)
 
     def adc_gain_factor(self, j: int) -> float:
         """Factor on station ``j``'s ADC input gain (the AGC settled at the wrong level)."""
-        db = self.table["agc_misgain_db"]
+        db = self.table.agc_misgain_db
         return 10.0 ** (db / 20.0) if self.hits(j) and db else 1.0
 
     def delivers(self, j: int, tone_name: str) -> bool:
         """False for the channel the faulty station does not deliver."""
-        return not (self.hits(j) and tone_name == self.table["missing_channel"])
+        return not (self.hits(j) and tone_name == self.table.missing_channel)
 
     def rfi_tone(self, j: int) -> str | None:
         """Name of the tone the interferer sits near at station ``j`` (None: no interferer)."""
-        return self.table["rfi_tone"] if self.hits(j) and self.table["rfi_tone"] else None
+        return self.table.rfi_tone if self.hits(j) and self.table.rfi_tone else None
 
     def rfi_carrier(self, model, j: int, snr_tone: float,
                     rng: np.random.Generator) -> tuple[float, float, float]:
@@ -90,17 +92,17 @@ class Faults:
         no Doppler); its amplitude is ``sqrt(SNR_tone 10^(rfi_power_db/10))`` in the units
         where the tone's is ``sqrt(SNR_tone)``; its phase is ``rng``'s next uniform draw."""
         scn = model.scenario
-        k = [t.name for t in scn.tones].index(self.table["rfi_tone"])
+        k = [t.name for t in scn.tones].index(self.table.rfi_tone)
         rate = float(model.predicts[j](np.array([0.5 * scn.duration_s]), deriv=1)[0])
-        offset = self.table["rfi_offset_hz"] - scn.tones[k].freq_hz * rate
-        amp = math.sqrt(snr_tone * 10.0 ** (self.table["rfi_power_db"] / 10.0))
+        offset = self.table.rfi_offset_hz - scn.tones[k].freq_hz * rate
+        amp = math.sqrt(snr_tone * 10.0 ** (self.table.rfi_power_db / 10.0))
         return offset, amp, float(rng.uniform(0.0, 1.0))
 
     def downlink(self, j: int, channels: int, rng: np.random.Generator) -> Downlink:
         """Station ``j``'s downlink, losing and corrupting frames as the table says."""
         hit = self.hits(j)
-        return Downlink(self.table["frame_drop_probability"] if hit else 0.0,
-                        self.table["frame_corrupt_probability"] if hit else 0.0, rng, channels)
+        return Downlink(self.table.frame_drop_probability if hit else 0.0,
+                        self.table.frame_corrupt_probability if hit else 0.0, rng, channels)
 
 
 class Downlink:

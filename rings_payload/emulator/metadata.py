@@ -28,12 +28,12 @@ COUNTER_LEAD_S = 60.0  # the counter was started this long before the first 1PPS
 
 def recording_base(scn: Scenario, j: int, k: int) -> str:
     """File name stem of station ``j``'s recording of tone ``k``: ``SESSION_STATION_TONE``."""
-    return f"{scn.session['name']}_{scn.stations[j].id}_{scn.tones[k].name}"
+    return f"{scn.session.name}_{scn.stations[j].id}_{scn.tones[k].name}"
 
 
 def output_paths(scn: Scenario, out_dir: Path) -> list[Path]:
     """Every file :func:`~rings_payload.emulator.session.generate` writes into ``out_dir``."""
-    paths = [out_dir / f"{scn.session['name']}.sigmf-collection", out_dir / "truth.h5"]
+    paths = [out_dir / f"{scn.session.name}.sigmf-collection", out_dir / "truth.h5"]
     for j in range(len(scn.stations)):
         for k in range(len(scn.tones)):
             paths.extend(paths_for(out_dir / recording_base(scn, j, k)))
@@ -52,17 +52,17 @@ def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, star
     pr = model.target_prior
     return {
         "core:sample_rate": sample_rate_hz,
-        "core:recorder": f"RINGS payload emulator {__version__} ({scn.receiver['model']} receiver)",
-        "core:hw": f"GEO satellite {st.id}: receive gain {scn.link['rx_gain_dbi']} dBi, "
-                   f"T_op {scn.link['ambient_temp_k'] + scn.link['sky_temp_k']} K, "
+        "core:recorder": f"RINGS payload emulator {__version__} ({scn.receiver.model} receiver)",
+        "core:hw": f"GEO satellite {st.id}: receive gain {scn.link.rx_gain_dbi} dBi, "
+                   f"T_op {scn.link.ambient_temp_k + scn.link.sky_temp_k} K, "
                    f"tone channel '{tone.name}' at {tone.freq_hz:.6f} Hz",
         "core:author": "rings-payload emulator",
-        "core:description": f"RINGS session {scn.session['name']}, station {st.id}, "
+        "core:description": f"RINGS session {scn.session.name}, station {st.id}, "
                             f"tone {tone.name} (emulated)",
         "core:license": "https://creativecommons.org/publicdomain/zero/1.0/",
-        "core:collection": scn.session["name"],
+        "core:collection": scn.session.name,
         "core:extensions": [extension.DECLARATION],
-        "rings:session": scn.session["name"],
+        "rings:session": scn.session.name,
         "rings:station_id": st.id,
         "rings:station_index": j,
         "rings:tone_name": tone.name,
@@ -70,7 +70,7 @@ def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, star
         "rings:sky_freq_hz": tone.freq_hz,
         "rings:signal": signal_meta(tone),
         "rings:time": {"epoch_utc": format_utc(scn.epoch), "start_s": start_s,
-                       "clock": scn.clock["preset"], "gnss_1pps": pps},
+                       "clock": scn.clock.preset, "gnss_1pps": pps},
         "rings:receiver": receiver,
         "rings:nco": nco,
         "rings:ephemeris": {"frame": FRAME, "t_s": grid.tolist(), "pos_m": pos.tolist(),
@@ -78,8 +78,8 @@ def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, star
         "rings:target_apriori": {
             "frame": FRAME, "t_s": pr.t_s.tolist(), "pos_m": pr.pos_m.tolist(),
             "vel_m_per_s": pr.vel_m_per_s.tolist(),
-            "direction_sigma_rad": scn.target["prior_direction_error_rad"],
-            "range_sigma_m": scn.target["prior_range_error_m"]},
+            "direction_sigma_rad": scn.target.prior_direction_error_rad,
+            "range_sigma_m": scn.target.prior_range_error_m},
     }
 
 
@@ -87,7 +87,7 @@ def pps_meta(model: SessionModel, j: int, latches: dict | None = None) -> dict:
     """``rings:time.gnss_1pps``: the timestamp unit's latched counter words (the ground
     converts them), or, without ``latches``, the comparisons themselves."""
     pps = model.pps[j]
-    cls = model.scenario.clock["gnss"] if pps is not None else "none"
+    cls = model.scenario.clock.gnss if pps is not None else "none"
     d = {"class": cls, "sigma_s": model.gnss_sigma_s if pps is not None else None,
          "t_s": [] if pps is None else pps[0].tolist()}
     if latches is not None:
@@ -119,8 +119,8 @@ def latches_for(model, j: int, counter_rate_hz: float, t0_s: float) -> dict | No
     if pps is None:
         return None
     k_s, offset_s = pps
-    frac_bits = model.scenario.receiver["timestamp_frac_bits"]
-    margin = model.scenario.clock["pps_margin_s"]
+    frac_bits = model.scenario.receiver.timestamp_frac_bits
+    margin = model.scenario.clock.pps_margin_s
     c0 = int(round((margin + COUNTER_LEAD_S) * counter_rate_hz))
     tsc = TimestampConfig(frac_bits, c0)
     words = latch(tsc, k_s + offset_s, t0_s, counter_rate_hz)

@@ -107,9 +107,9 @@ class SessionModel:
 def make_target(scn: Scenario) -> Target:
     """The true target of a scenario (``[target].kind``)."""
     tg = scn.target
-    if tg["kind"] == "sel1":  # emission times: ~5 s light time before the span
+    if tg.kind == "sel1":  # emission times: ~5 s light time before the span
         return SEL1Target(scn.epoch, -MARGIN_S - 60.0, scn.duration_s + MARGIN_S + 60.0)
-    return FixedTarget.from_radec(tg["ra_deg"], tg["dec_deg"], tg["range_m"])
+    return FixedTarget.from_radec(tg.ra_deg, tg.dec_deg, tg.range_m)
 
 
 def delay_model(eph, target, ref, t_lo, t_hi) -> DelayPolynomial:
@@ -144,13 +144,13 @@ def build(scn: Scenario) -> SessionModel:
     r0 = np.linalg.norm(target.position_m(0.0)[0]) / C_M_PER_S
     e_grid = np.arange(lo - r0 - 2 * EPHEMERIS_STEP_S, hi - r0 + 3 * EPHEMERIS_STEP_S,
                        EPHEMERIS_STEP_S)
-    prior = perturbed_table(target, e_grid, scn.target["prior_direction_error_rad"],
-                            scn.target["prior_range_error_m"], np.random.default_rng(ss_target))
+    prior = perturbed_table(target, e_grid, scn.target.prior_direction_error_rad,
+                            scn.target.prior_range_error_m, np.random.default_rng(ss_target))
     ref_t = DelayReference.at(eph_true[0], target, 0.0)
     ref_g = DelayReference.at(eph_ground[0], prior, 0.0)
     delay_true = [delay_model(e, target, ref_t, -2.0, T + 2.0) for e in eph_true]
     predicts = [delay_model(e, prior, ref_g, -2.0, T + 2.0) for e in eph_ground]
-    fs = scn.receiver["channel_rate_hz"]
+    fs = scn.receiver.channel_rate_hz
     budgets = []
     for e in eph_true:
         rng_m = float(np.linalg.norm(e.position_m(0.0)[0] - target.position_m(-r0)[0]))
@@ -168,11 +168,11 @@ def _clocks(scn: Scenario, faults: Faults, ss_clock, ss_gnss):
     """Each station's clock and its 1PPS comparisons (the faults' clock jumps and GNSS
     outage applied)."""
     ck = scn.clock
-    h = clock_presets.get(ck["preset"], "[clock].preset").h
-    sigma = ck["gnss_sigma_s"]
+    h = clock_presets.get(ck.preset, "[clock].preset").h
+    sigma = ck.gnss_sigma_s
     if math.isnan(sigma):
-        sigma = GNSS_CLASSES[ck["gnss"]]
-    margin, T = ck["pps_margin_s"], scn.duration_s
+        sigma = GNSS_CLASSES[ck.gnss]
+    margin, T = ck.pps_margin_s, scn.duration_s
     clocks, pps = [], []
     for j, (st, sc_, sg) in enumerate(zip(scn.stations, ss_clock.spawn(len(scn.stations)),
                                           ss_gnss.spawn(len(scn.stations)), strict=True)):

@@ -61,7 +61,7 @@ class AnalogInput:
                                     model.tx_phase_rad[k])
             self.comps += c
             self.comp_if += [plan.if_hz[k] + o for o in off]
-        self.thermal = bool(scn.noise["thermal"])
+        self.thermal = bool(scn.noise.thermal)
         self.noise_rng = rng
         self.rfi = None
 
@@ -149,8 +149,8 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
     rx = scn.receiver
     plan = plan_station(model, j)
     cfg, D = plan.config, plan.config.decimation
-    fs_ch = rx["channel_rate_hz"]
-    thermal = bool(scn.noise["thermal"])
+    fs_ch = rx.channel_rate_hz
+    thermal = bool(scn.noise.thermal)
     snr = [undb(model.budgets[j][k].snr_per_sample_db) for k in range(len(scn.tones))]
     sky = AnalogInput(model, j, plan, snr, model.noise_rng(j, 0))
     sigma = math.sqrt(0.5 * ((D if thermal else 0.0) + sum(snr)))
@@ -163,7 +163,7 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
         sky.add_rfi(plan.if_hz[k_rfi] + off, amp, ph)
 
     # AGC (step 3): the output gains settle on the scan's first samples
-    block = rx["block_samples"] * D
+    block = rx.block_samples * D
     settle = min(plan.n_adc, (cfg.first_output + cfg.settle_outputs) * D)
     first = sky.block(0, min(plan.n_adc, max(block, settle)))
     probe = StationReceiver(cfg, adc_gain, plan.schedules)
@@ -172,15 +172,15 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
     rcv = StationReceiver(cfg, adc_gain, plan.schedules, gains)
 
     # frames (step 5): framer -> clip flag -> buffer -> downlink -> deframer
-    F = rx["frame_samples"]
+    F = rx.frame_samples
     framers = [Framer(j, k, F, fs_ch, cfg.output_bits) for k in range(len(scn.tones))]
-    bps = rx["downlink_bps"]
-    buf = OnboardBuffer(rx["buffer_bytes"], math.inf if bps == 0 else bps / 8.0,
-                        rx["drop_policy"])
+    bps = rx.downlink_bps
+    buf = OnboardBuffer(rx.buffer_bytes, math.inf if bps == 0 else bps / 8.0,
+                        rx.drop_policy)
     sinks = [None if w is None else ChannelSink(w, F, fs_ch, scn.epoch, t.freq_hz)
              for w, t in zip(writers, scn.tones, strict=True)]
     link = faults.downlink(j, len(scn.tones), frng)
-    monitor = ClipMonitor(plan, adc_gain, F, rx["invalid_clip_fraction"])
+    monitor = ClipMonitor(plan, adc_gain, F, rx.invalid_clip_fraction)
 
     def deliver(items):
         for k, raw in items:
@@ -236,7 +236,7 @@ def _channel_meta(scn, plan: StationPlan, k: int, adc_gain: float, gain_word: in
         "lo_freq_hz": plan.lo_freq_hz, "if_hz": plan.if_hz[k],
         "adc_gain": adc_gain, "output_gain_word": int(gain_word),
         "adc_efficiency": efficiency(cfg.adc),
-        "scale_counts_per_unit": out_scale, "agc_rms_fraction": rx["agc_rms_fraction"],
+        "scale_counts_per_unit": out_scale, "agc_rms_fraction": rx.agc_rms_fraction,
         "noise_variance_ratio": cfg.noise_variance_ratio(taps),
         "sample_time_convention": "sample m at start_s + (global_index - first "
                                   "global_index)/sample_rate: the centre of its impulse "

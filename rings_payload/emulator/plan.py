@@ -42,7 +42,7 @@ def plan_station(model, j: int) -> StationPlan:
     scn = model.scenario
     rx = scn.receiver
     cfg = firmware_config(rx)
-    fs_ch = rx["channel_rate_hz"]
+    fs_ch = rx.channel_rate_hz
     D = cfg.decimation
     fs = fs_ch * D
     T = scn.duration_s
@@ -50,15 +50,15 @@ def plan_station(model, j: int) -> StationPlan:
     pred = model.predicts[j]
     freqs = np.array([t.freq_hz for t in scn.tones])
     rate_mid = float(pred(np.array([0.5 * T]), deriv=1)[0])
-    lo = rx["lo_freq_hz"]
+    lo = rx.lo_freq_hz
     if lo == 0.0:
-        step = rx["lo_step_hz"]
+        step = rx.lo_step_hz
         lo = round(float(np.mean(freqs)) * (1.0 - rate_mid) / step) * step
     if_hz = [float(f - lo) for f in freqs]
     k0 = cfg.first_output
     t0 = -((k0 * D + cfg.centre_offset_samples) / fs)
     n_adc = (k0 + n_out) * D
-    interval = int(round(rx["nco_update_s"] * fs))
+    interval = int(round(rx.nco_update_s * fs))
     n_int = -(-n_adc // interval) + 1
     t_chk = np.linspace(t0, t0 + n_adc / fs, 9)
     rates = pred(t_chk, deriv=1)

@@ -41,7 +41,7 @@ from rings_payload.recording.format import DATATYPES, paths_for
 from rings_payload.recording.nco import IntegerNcoModel
 from rings_payload.recording.reader import check_schema, load_meta
 from rings_payload.recording.writer import RecordingWriter
-from rings_payload.scenario import FIELDS, REQUIRED, Field, _check_table, firmware_config
+from rings_payload.scenario import FIELDS, REQUIRED, Field, Receiver, check_table, firmware_config
 from rings_payload.util.atomic import refuse_existing
 
 AGC_SAMPLES = 65536
@@ -55,7 +55,9 @@ INPUT_SCALE = {"ci16_le": 2.0**-15, "ci8": 2.0**-7, "cf32_le": 1.0, "ci32_le": 2
                "cu16_le": None}
 
 
-def load_config(path: Path) -> tuple[dict, list[dict]]:
+def load_config(path: Path) -> tuple[Receiver, list[dict]]:
+    """The receiver configuration file: its ``[receiver]`` section (the firmware fields of a
+    scenario's, checked against the same table) and its ``[[channels]]``."""
     try:
         raw = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError as e:
@@ -68,15 +70,15 @@ def load_config(path: Path) -> tuple[dict, list[dict]]:
                             "channels")
     rx_raw = dict(raw.get("receiver", {}))
     rx_raw.setdefault("model", "firmware")
-    rx = _check_table("receiver", FIELDS["receiver"], rx_raw, f"{path}: [receiver]")
-    if rx["model"] != "firmware":
-        raise ScenarioError(f"{path}: [receiver].model = {rx['model']!r}; accepted: firmware")
+    rx = Receiver(**check_table("receiver", FIELDS["receiver"], rx_raw, f"{path}: [receiver]"))
+    if rx.model != "firmware":
+        raise ScenarioError(f"{path}: [receiver].model = {rx.model!r}; accepted: firmware")
     chans = raw.get("channels", [])
     if not isinstance(chans, list) or not chans:
         raise ScenarioError(f"{path}: [[channels]]: none given; accepted: at least one")
     out = []
     for i, c in enumerate(chans):
-        out.append(_check_table("channels", CHANNEL_FIELDS, c, f"{path}: [[channels]][{i}]"))
+        out.append(check_table("channels", CHANNEL_FIELDS, c, f"{path}: [[channels]][{i}]"))
     if len({c["name"] for c in out}) != len(out):
         raise ScenarioError(f"{path}: [[channels]]: names must be unique")
     return rx, out
@@ -133,7 +135,7 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
         raise RecordingError(f"{data_path}: {n_in} samples give no output after the filters "
                              f"fill ({(cfg.first_output + 1) * D} needed)")
     interval = max(cfg.nco.update_samples,
-                   int(round(rx["nco_update_s"] * fs / cfg.nco.update_samples))
+                   int(round(rx.nco_update_s * fs / cfg.nco.update_samples))
                    * cfg.nco.update_samples)
     n_int = -(-n_in // interval) + 1
     edge = 0.5 * fs
@@ -171,9 +173,9 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     levels = probe.adc(block(0, settle))
     gains = [settle_gain(cfg, s, probe.taps_int, levels) for s in schedules]
     rcv = StationReceiver(cfg, adc_gain, schedules, gains)
-    dt_out = rx["output_datatype"]
+    dt_out = rx.output_datatype
     writers = [RecordingWriter(b, dt_out, force) for b in base]
-    step = rx["block_samples"] * D
+    step = rx.block_samples * D
     need = (cfg.first_output + n_out) * D
     try:
         for i0 in range(0, need, step):
@@ -207,7 +209,7 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
                     "output_gain_word": int(gains[k]), "adc_efficiency": efficiency(cfg.adc),
                     "scale_counts_per_unit": cfg.adc.level_per_unit * adc_gain * cfg.nco.peak
                     * cfg.cic.gain * gains[k] / 2.0**GAIN_FRAC_BITS,
-                    "agc_rms_fraction": rx["agc_rms_fraction"], "noise_variance_ratio": kappa,
+                    "agc_rms_fraction": rx.agc_rms_fraction, "noise_variance_ratio": kappa,
                     "firmware": cfg.to_meta(probe.taps_int),
                     "counters": {"samples": w.samples_written,
                                  "adc_clipped_components": counters["adc_clipped"],

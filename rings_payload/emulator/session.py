@@ -60,16 +60,16 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
     metas, counters = [], {}
     for j in range(len(scn.stations)):
         writers = [RecordingWriter(out_dir / recording_base(scn, j, k),
-                                   scn.receiver["output_datatype"], force)
+                                   scn.receiver.output_datatype, force)
                    if model.faults.delivers(j, t.name) else None
                    for k, t in enumerate(scn.tones)]
         try:
-            if scn.receiver["model"] == "firmware":
+            if scn.receiver.model == "firmware":
                 res = run_station(model, j, writers, progress)
                 pps = pps_meta(model, j, res["latches"])
                 chans = res["channels"]
             else:  # the same timestamp unit, counting at the firmware's ADC rate
-                rate = scn.receiver["channel_rate_hz"] * firmware_config(scn.receiver).decimation
+                rate = scn.receiver.channel_rate_hz * firmware_config(scn.receiver).decimation
                 pps = pps_meta(model, j, latches_for(model, j, rate, 0.0))
                 chans = [None if w is None else fast_channel(model, j, k, w, progress)
                          for k, w in enumerate(writers)]
@@ -80,7 +80,7 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
                         "core:label": "scan",
                         "core:comment": f"tone {scn.tones[k].name}, station {scn.stations[j].id}"}]
                 ann = sorted(ann + ch["annotations"], key=lambda a: a["core:sample_start"])
-                g = global_meta(model, j, k, scn.receiver["channel_rate_hz"], 0.0,
+                g = global_meta(model, j, k, scn.receiver.channel_rate_hz, 0.0,
                                  ch["receiver"], ch["nco"], pps)
                 metas.append(w.finish(g, ch["captures"], ann))
                 counters[f"{scn.stations[j].id}/{scn.tones[k].name}"] = ch["receiver"]["counters"]
@@ -89,10 +89,10 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
                 if w is not None:
                     w.abort()
             raise
-    coll = write_collection(out_dir / f"{scn.session['name']}.sigmf-collection", metas,
-                            f"RINGS session {scn.session['name']}: {len(metas)} recordings",
+    coll = write_collection(out_dir / f"{scn.session.name}.sigmf-collection", metas,
+                            f"RINGS session {scn.session.name}: {len(metas)} recordings",
                             force=force)
     truth_path = write_truth(out_dir / "truth.h5", model, force=force, events=counters)
-    n_out = int(round(scn.duration_s * scn.receiver["channel_rate_hz"]))
+    n_out = int(round(scn.duration_s * scn.receiver.channel_rate_hz))
     return {"collection": coll, "truth": truth_path, "recordings": metas,
             "samples_per_recording": n_out, "counters": counters, "model": model}

@@ -89,7 +89,7 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
                     lg.attrs[key] = np.nan if v is None else v
             clock = model.clocks[j]
             cg = f.create_group(f"clock/{st.id}")
-            cg.attrs["preset"] = scn.clock["preset"]
+            cg.attrs["preset"] = scn.clock.preset
             cg.attrs["tau0_s"] = 1.0
             if clock is not None:
                 cg["t_s"], cg["x_s"] = clock.t_s, clock.x_grid_s
@@ -98,7 +98,7 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
             tg.attrs["freq_hz"] = tone.freq_hz
             tg.attrs["tx_phase_rad"] = model.tx_phase_rad[k]
         fg = f.create_group("faults")
-        for key, v in scn.faults.items():
+        for key, v in scn.faults.as_dict().items():
             fg.attrs[key] = v
         fg.attrs["events_json"] = json.dumps(events or {}, default=str)
     return path

@@ -58,26 +58,26 @@ class LinkBudget:
         return asdict(self)
 
 
-def link_budget(link: dict, freq_hz: float, range_m: float, sample_rate_hz: float,
+def link_budget(link, freq_hz: float, range_m: float, sample_rate_hz: float,
                 power_fraction: float = 1.0) -> LinkBudget:
     """Budget for one tone from a scenario's ``[link]`` section."""
     lam = C_M_PER_S / freq_hz
     s = power_fraction * friis_received_power_w(
-        link["tx_power_w"], link["tx_gain_dbi"], link["rx_gain_dbi"], freq_hz, range_m)
-    t_op = link["ambient_temp_k"] + link["sky_temp_k"]
-    n_t = BOLTZMANN_J_PER_K * t_op * link["noise_bandwidth_hz"]
-    override = link.get("snr_override_db", math.nan)
+        link.tx_power_w, link.tx_gain_dbi, link.rx_gain_dbi, freq_hz, range_m)
+    t_op = link.ambient_temp_k + link.sky_temp_k
+    n_t = BOLTZMANN_J_PER_K * t_op * link.noise_bandwidth_hz
+    override = link.snr_override_db
     override = None if override is None or math.isnan(override) else float(override)
     if override is not None:
         per_sample = override
     else:
         per_sample = db(s / (BOLTZMANN_J_PER_K * t_op * sample_rate_hz)) if t_op > 0 else math.inf
     return LinkBudget(
-        freq_hz=freq_hz, range_m=range_m, wavelength_m=lam, tx_power_w=link["tx_power_w"],
-        tx_gain_dbi=link["tx_gain_dbi"], rx_gain_dbi=link["rx_gain_dbi"],
+        freq_hz=freq_hz, range_m=range_m, wavelength_m=lam, tx_power_w=link.tx_power_w,
+        tx_gain_dbi=link.tx_gain_dbi, rx_gain_dbi=link.rx_gain_dbi,
         free_space_loss_db=2 * db(4 * math.pi * range_m / lam), received_power_w=s,
         received_power_dbw=db(s), system_temp_k=t_op,
-        noise_bandwidth_hz=link["noise_bandwidth_hz"], noise_power_w=n_t,
+        noise_bandwidth_hz=link.noise_bandwidth_hz, noise_power_w=n_t,
         noise_power_dbw=db(n_t) if n_t > 0 else -math.inf,
         snr_db=db(s / n_t) if n_t > 0 else math.inf, sample_rate_hz=sample_rate_hz,
         snr_per_sample_db=per_sample, snr_override_db=override,

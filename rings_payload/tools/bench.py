@@ -69,15 +69,15 @@ def firmware_bench(n: int = 1 << 22, repeat: int = 3) -> dict:
 
     sc = scenario_mod.default()
     cfg = firmware_config(sc.receiver)
-    fs = sc.receiver["channel_rate_hz"] * cfg.decimation
-    interval = int(round(sc.receiver["nco_update_s"] * fs))
+    fs = sc.receiver.channel_rate_hz * cfg.decimation
+    interval = int(round(sc.receiver.nco_update_s * fs))
     n_int = -(-n // interval) + 1
     scheds = [NcoSchedule.from_frequency(cfg.nco, lambda m, f=f: np.full(np.shape(m), f), fs,
                                          interval, n_int, 0.0)
               for f in (-50e3 + 0.37, 50e3 - 0.21)][: len(sc.tones)]
     rng = np.random.default_rng(0)
     x = (rng.standard_normal(2 * n) * 0.25).view(np.complex128)
-    block = sc.receiver["block_samples"] * cfg.decimation
+    block = sc.receiver.block_samples * cfg.decimation
 
     def run_fw():
         rx = StationReceiver(cfg, 1.0, scheds, [1 << 16] * len(scheds))
@@ -114,7 +114,7 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
         sc = sc.replace(session={"duration_s": duration_s})
     duration_s = sc.duration_s
     cfg = firmware_config(sc.receiver)
-    n_adc = int(round(duration_s * sc.receiver["channel_rate_hz"])) * cfg.decimation
+    n_adc = int(round(duration_s * sc.receiver.channel_rate_hz)) * cfg.decimation
     n_total = n_adc * len(sc.stations)
 
     run_rng = _rng_bound(n_total)

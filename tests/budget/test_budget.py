@@ -104,7 +104,7 @@ def test_measured_terms_agree_with_their_predictions():
     _, th = geometry(sc)
     lo, hi = _interval(n)
     predictions = {
-        ("snr", "phase"): crlb_rad(sc.duration_s * sc.receiver["channel_rate_hz"],
+        ("snr", "phase"): crlb_rad(sc.duration_s * sc.receiver.channel_rate_hz,
                                    snr_per_sample(sc)),
         ("clock", "delay"): clock_residual_s(sc),
         ("timing", "delay"): gnss_timestamp_s(sc),

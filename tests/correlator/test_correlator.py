@@ -46,9 +46,9 @@ def test_ci16_noise_off_is_limited_by_quantisation_theory(tmp_path):
     run = generate(sc, tmp_path)
     s = _summary(run)
     rx = sc.receiver
-    amp_lsb = rx["agc_rms_fraction"] * 32767 * math.sqrt(2.0)  # AGC: tone RMS = fraction FS
+    amp_lsb = rx.agc_rms_fraction * 32767 * math.sqrt(2.0)  # AGC: tone RMS = fraction FS
     snr_q = amp_lsb**2 / (2.0 / 12.0)
-    n = int(sc.duration_s * rx["channel_rate_hz"])
+    n = int(sc.duration_s * rx.channel_rate_hz)
     df = sc.tones[1].freq_hz - sc.tones[0].freq_hz
     sigma_pred = math.sqrt(2 * 1.0 / (n * snr_q)) / (2 * math.pi * df)
     assert 0.8 < s["delay_sigma_s"] / sigma_pred < 1.25

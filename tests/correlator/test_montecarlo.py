@@ -49,7 +49,7 @@ def test_phase_and_delay_scatter_match_crlb_and_formal_sigma(tmp_path):
         out.rmdir()
     phase_err, crlb = np.array(phase_err), np.array(crlb)
     lo, hi = _interval(N_SESSIONS)
-    n = int(sc.duration_s * sc.receiver["channel_rate_hz"])
+    n = int(sc.duration_s * sc.receiver.channel_rate_hz)
     # the CRLB of the paper's eq. (28): (1/(N SNR))^(1/2) with the override SNR
     assert crlb[0, 0] == pytest.approx(math.sqrt(1 / (n * 10 ** (PAPER_SNR_DB / 10))), rel=1e-9)
     for k in range(phase_err.shape[1]):

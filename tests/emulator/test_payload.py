@@ -37,9 +37,9 @@ def test_noise_off_firmware_recovers_delay_to_the_quantisation_floor(tmp_path):
     s = _summary(run)
     sc = run["model"].scenario
     rx = sc.receiver
-    n = int(sc.duration_s * rx["channel_rate_hz"])
-    d = rx["cic_ratio"] * rx["fir_decimation"]
-    sqnr = 3.0 * (2 ** rx["adc_bits"] * rx["adc_rms_fraction"]) ** 2
+    n = int(sc.duration_s * rx.channel_rate_hz)
+    d = rx.cic_ratio * rx.fir_decimation
+    sqnr = 3.0 * (2 ** rx.adc_bits * rx.adc_rms_fraction) ** 2
     frac = 1.0 / len(sc.tones)  # the AGC level is shared by the tones
     sigma_phase = math.sqrt(frac / (2 * n * sqnr * d))
     sigma_delay = 2 * sigma_phase / (2 * math.pi * 1e5)  # two tones, two stations, 100 kHz
@@ -54,7 +54,7 @@ def test_firmware_recording_carries_its_configuration_and_no_loss(default_run):
     rx = rec.glob["rings:receiver"]
     assert rx["model"] == "firmware"
     fw = rx["firmware"]
-    coef_bits = default_run["model"].scenario.receiver["fir_coef_bits"]
+    coef_bits = default_run["model"].scenario.receiver.fir_coef_bits
     assert sum(fw["fir"]["coefficients"]) == 2 ** (coef_bits - 1)  # unit DC gain, exactly
     assert rx["input_rate_hz"] == rec.sample_rate_hz * rx["decimation"]
     assert rx["counters"]["frames_lost"] == 0 and rx["counters"]["cic_saturated"] == 0
@@ -134,7 +134,7 @@ def test_slow_downlink_drops_frames_into_new_captures(tmp_path):
         caps = rec.meta["captures"]
         c = rec.glob["rings:receiver"]["counters"]
         lost_by_station[rec.glob["rings:station_index"]] += c["frames_lost"]
-        f = sc.receiver["frame_samples"]
+        f = sc.receiver.frame_samples
         segs = rec.segments()
         tail = sum(int(a["core:comment"].split()[0]) for a in rec.meta["annotations"]
                    if a["core:label"] == "data loss" and "after the last" in a["core:comment"])
@@ -152,9 +152,9 @@ def test_slow_downlink_drops_frames_into_new_captures(tmp_path):
         assert lost_by_station[j] == b["frames_dropped"] > 0
         # what got through: at most the buffer plus the downlink's capacity until the last
         # frame was offered (the scan's end); the rest waited and went after it
-        frame_bytes = 24 + 4 * sc.receiver["frame_samples"]
+        frame_bytes = 24 + 4 * sc.receiver.frame_samples
         offered = b["frames_in"] * frame_bytes
-        assert offered - b["bytes_dropped"] <= sc.receiver["buffer_bytes"] + rate_bps / 8 * (
+        assert offered - b["bytes_dropped"] <= sc.receiver.buffer_bytes + rate_bps / 8 * (
             sc.duration_s + 1.0)
 
 

@@ -13,15 +13,15 @@ from rings_payload.errors import ScenarioError
 def test_default_is_the_papers_case():
     sc = scenario.default()
     assert [s.longitude_deg for s in sc.stations] == [-100.0, 80.0]
-    assert sc.target["range_m"] == 1.0e11
+    assert sc.target.range_m == 1.0e11
     assert sc.tones[0].freq_hz == 32e9
     assert sc.tones[1].freq_hz - sc.tones[0].freq_hz == pytest.approx(1e5)
-    assert sc.duration_s == 120.0 and sc.receiver["channel_rate_hz"] == 1000.0
+    assert sc.duration_s == 120.0 and sc.receiver.channel_rate_hz == 1000.0
     lk = sc.link
-    assert (lk["tx_power_w"], lk["tx_gain_dbi"], lk["rx_gain_dbi"]) == (20.0, 47.0, 62.0)
-    assert lk["ambient_temp_k"] + lk["sky_temp_k"] == pytest.approx(292.7)
-    assert lk["noise_bandwidth_hz"] == 1000.0
-    assert math.isnan(lk["snr_override_db"])  # SNR from Friis, not typed in
+    assert (lk.tx_power_w, lk.tx_gain_dbi, lk.rx_gain_dbi) == (20.0, 47.0, 62.0)
+    assert lk.ambient_temp_k + lk.sky_temp_k == pytest.approx(292.7)
+    assert lk.noise_bandwidth_hz == 1000.0
+    assert math.isnan(lk.snr_override_db)  # SNR from Friis, not typed in
 
 
 def test_default_text_round_trips():
@@ -77,4 +77,4 @@ def test_replace_revalidates():
     sc = scenario.default()
     with pytest.raises(ScenarioError, match="duration_s"):
         sc.replace(session={"duration_s": 0.0})
-    assert sc.replace(noise={"thermal": False}).noise["thermal"] is False
+    assert sc.replace(noise={"thermal": False}).noise.thermal is False

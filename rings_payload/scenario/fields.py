@@ -1,33 +1,21 @@
-"""Scenarios: a TOML file, validated against a field table, in SI units with units in keys.
+"""The scenario's field table: every accepted key as data, and the checks that read it.
 
-The accepted fields are *data* (:data:`FIELDS`): section, key, type, accepted range, default
-and meaning.  The validator, ``rings scenario check`` and the docs all read this one table.
-The embedded default (``data/default_scenario.toml``) is the paper's case: two GEO satellites
-at 100 deg W and 80 deg E, a target at 0.7 AU (1e11 m), Ka band 32 GHz with a second tone
-100 kHz away, the link-budget inputs of the paper's Table 1, a 120 s session at 1 kHz.
+Each :class:`Field` names a key, its kind, its default (or :data:`REQUIRED`), its accepted
+range or choices, and its meaning.  The validator (:func:`check_table`), the typed sections
+(:mod:`.sections`), ``rings scenario check`` and the generated reference (docs/scenario.md)
+all read this one table.  Sections whose name ends in ``[]`` are TOML arrays of tables.
+Every value is SI, with its unit in the key.
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
-from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from firmware_model.adc import AdcConfig
-from firmware_model.cic import CicConfig
-from firmware_model.fir import FirConfig
-from firmware_model.nco import NcoConfig
-from firmware_model.receiver import OUTPUT_BITS, FirmwareConfig
-from firmware_model.timestamp import TimestampConfig
 from rings_payload.clocks.gnss import GNSS_CLASSES
 from rings_payload.clocks.presets import PRESETS as CLOCK_PRESETS
 from rings_payload.errors import ScenarioError
-from rings_payload.geometry.timebase import parse_utc
 
 INF = math.inf
 
@@ -46,6 +34,7 @@ class Field:
     lo_open: bool = False
 
     def accepted(self) -> str:
+        """What the field accepts, as the error messages and the docs print it."""
         if self.kind == "choice":
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind in ("float", "int"):
@@ -58,7 +47,7 @@ class Field:
         return "a string"
 
 
-REQUIRED = object()
+REQUIRED = object()  #: the default of a key that must be given
 
 #: The field table.  Sections whose name ends in ``[]`` are TOML arrays of tables.
 FIELDS: dict[str, tuple[Field, ...]] = {
@@ -212,10 +201,10 @@ FIELDS: dict[str, tuple[Field, ...]] = {
     ),
 }
 
-_TABLE_SECTIONS = {"session", "target", "link", "receiver", "noise", "clock", "faults"}
-
-
-def _check_value(f: Field, value: Any, where: str) -> Any:
+def check_value(f: Field, value: Any, where: str) -> Any:
+    """``value`` checked against field ``f`` (a float field takes an int as a float); raises
+    :class:`~rings_payload.errors.ScenarioError` naming ``where``, the value and what ``f``
+    accepts."""
     def bad(reason: str) -> ScenarioError:
         return ScenarioError(f"{where} = {value!r}: {reason}; accepted: {f.accepted()}")
 
@@ -243,7 +232,10 @@ def _check_value(f: Field, value: Any, where: str) -> Any:
     return value
 
 
-def _check_table(section: str, fields: tuple[Field, ...], raw: Any, where: str) -> dict:
+def check_table(section: str, fields: tuple[Field, ...], raw: Any, where: str) -> dict:
+    """One TOML table checked against ``fields``: unknown keys refused (the accepted ones
+    listed), required keys demanded, defaults filled in.  Returns the values in table
+    order."""
     if not isinstance(raw, dict):
         raise ScenarioError(f"{where}: expected a table, got {type(raw).__name__}")
     known = {f.key: f for f in fields}
@@ -255,258 +247,9 @@ def _check_table(section: str, fields: tuple[Field, ...], raw: Any, where: str) 
     out = {}
     for f in fields:
         if f.key in raw:
-            out[f.key] = _check_value(f, raw[f.key], f"{where}.{f.key}")
+            out[f.key] = check_value(f, raw[f.key], f"{where}.{f.key}")
         elif f.default is REQUIRED:
             raise ScenarioError(f"{where}.{f.key}: missing; required ({f.doc})")
         else:
             out[f.key] = f.default
     return out
-
-
-@dataclass(frozen=True)
-class Station:
-    id: str
-    longitude_deg: float
-    inclination_deg: float
-    radius_m: float
-    od_error_m: float
-    clock_offset_s: float = 0.0
-    clock_rate: float = 0.0
-    clock_drift_per_s: float = 0.0
-
-
-@dataclass(frozen=True)
-class Tone:
-    name: str
-    freq_hz: float
-    power_fraction: float
-    modulation: str = "none"
-    mod_index_rad: float = 1.0
-    symbol_rate_hz: float = 1e4
-    noise_bandwidth_hz: float = 2e4
-    noise_lines: int = 256
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A validated scenario.  Build one with :func:`load`, :func:`loads` or :func:`default`."""
-
-    session: dict
-    stations: tuple[Station, ...]
-    target: dict
-    link: dict
-    tones: tuple[Tone, ...]
-    receiver: dict
-    noise: dict
-    clock: dict = field(default_factory=dict)
-    faults: dict = field(default_factory=dict)
-    source: str = field(default="<string>", compare=False)
-    epoch: np.datetime64 = field(default=None, compare=False)
-
-    @property
-    def duration_s(self) -> float:
-        return self.session["duration_s"]
-
-    @property
-    def seed(self) -> int:
-        return self.session["seed"]
-
-    def replace(self, **sections: dict) -> Scenario:
-        """A copy with some sections' keys updated, re-validated, e.g.
-        ``sc.replace(noise={"thermal": False})``."""
-        raw = self.to_dict()
-        for name, upd in sections.items():
-            if name in ("stations", "tones"):
-                raw[name] = upd
-            else:
-                raw[name] = {**raw[name], **upd}
-        return from_dict(raw, source=self.source + " (modified)")
-
-    def to_dict(self) -> dict:
-        def clean(d: dict) -> dict:
-            return {k: v for k, v in d.items() if not (isinstance(v, float) and math.isnan(v))}
-
-        return {
-            "session": dict(self.session),
-            "stations": [dict(vars(s)) for s in self.stations],
-            "target": dict(self.target),
-            "link": clean(self.link),
-            "tones": [dict(vars(t)) for t in self.tones],
-            "receiver": dict(self.receiver),
-            "noise": dict(self.noise),
-            "clock": clean(self.clock),
-            "faults": dict(self.faults),
-        }
-
-
-def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
-    """Validate a parsed scenario mapping; errors name ``source`` and the key."""
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{source}: expected a TOML document")
-    sections = {s.rstrip("[]") for s in FIELDS}
-    for key in raw:
-        if key not in sections:
-            raise ScenarioError(
-                f"{source}: unknown section [{key}]; accepted sections: "
-                + ", ".join(sorted(sections))
-            )
-    out: dict[str, Any] = {}
-    for sec in _TABLE_SECTIONS:
-        out[sec] = _check_table(sec, FIELDS[sec], raw.get(sec, {}), f"{source}: [{sec}]")
-    if "epoch_utc" not in (raw.get("session") or {}):
-        raise ScenarioError(f"{source}: [session].epoch_utc: missing; required (UTC start '...Z')")
-    epoch = parse_utc(out["session"]["epoch_utc"], f"{source}: [session].epoch_utc")
-
-    stations = []
-    for i, st in enumerate(raw.get("stations", [])):
-        d = _check_table("stations", FIELDS["stations[]"], st, f"{source}: [[stations]][{i}]")
-        stations.append(Station(**d))
-    if len(stations) != 2:
-        raise ScenarioError(
-            f"{source}: [[stations]]: {len(stations)} given; accepted: exactly 2 GEO satellites"
-        )
-    if (stations[0].longitude_deg == stations[1].longitude_deg
-            and stations[0].inclination_deg == stations[1].inclination_deg
-            and stations[0].radius_m == stations[1].radius_m):
-        raise ScenarioError(
-            f"{source}: [[stations]].longitude_deg = {stations[0].longitude_deg!r} for both "
-            "satellites: zero baseline; accepted: two different orbital slots")
-    if stations[0].id == stations[1].id:
-        raise ScenarioError(
-            f"{source}: [[stations]].id = {stations[0].id!r} twice; ids must differ")
-
-    tones = []
-    for i, tn in enumerate(raw.get("tones", [])):
-        d = _check_table("tones", FIELDS["tones[]"], tn, f"{source}: [[tones]][{i}]")
-        tones.append(Tone(**d))
-    if len(tones) < 2:
-        raise ScenarioError(
-            f"{source}: [[tones]]: {len(tones)} given; accepted: at least 2 tones "
-            "(a group delay needs a frequency separation)"
-        )
-    freqs = [t.freq_hz for t in tones]
-    if len(set(freqs)) != len(freqs) or len({t.name for t in tones}) != len(tones):
-        raise ScenarioError(f"{source}: [[tones]]: tone names and freq_hz must be unique")
-
-    rx = out["receiver"]
-    for i, t in enumerate(tones):
-        if t.modulation == "noise" and t.noise_bandwidth_hz > rx["fir_pass_fraction"] * \
-                rx["channel_rate_hz"]:
-            raise ScenarioError(
-                f"{source}: [[tones]][{i}].noise_bandwidth_hz = {t.noise_bandwidth_hz!r}: "
-                f"wider than the channel's passband; accepted: at most fir_pass_fraction x "
-                f"channel_rate_hz = {rx['fir_pass_fraction'] * rx['channel_rate_hz']:g} Hz")
-    input_rate = rx["channel_rate_hz"] * rx["decimation"]
-    if out["session"]["duration_s"] * rx["channel_rate_hz"] < 64:
-        raise ScenarioError(
-            f"{source}: [session].duration_s = {out['session']['duration_s']!r}: fewer than 64 "
-            f"samples at channel_rate_hz = {rx['channel_rate_hz']!r}; accepted: >= 64 samples"
-        )
-    if rx["model"] == "firmware":
-        _check_firmware(rx, source)
-    if rx["nco_update_s"] * input_rate < 1:
-        raise ScenarioError(
-            f"{source}: [receiver].nco_update_s = {rx['nco_update_s']!r}: shorter than one input "
-            f"sample (1/{input_rate:g} s); accepted: >= one input sample"
-        )
-    return Scenario(
-        session=out["session"], stations=tuple(stations), target=out["target"], link=out["link"],
-        tones=tuple(tones), receiver=rx, noise=out["noise"], clock=out["clock"],
-        faults=_check_faults(out["faults"], stations, tones, rx, source), source=source,
-        epoch=epoch,
-    )
-
-
-def _check_faults(fl: dict, stations, tones, rx: dict, source: str) -> dict:
-    ids = [s.id for s in stations]
-    names = [t.name for t in tones]
-    for key, accepted in (("station", ids), ("rfi_tone", names), ("missing_channel", names)):
-        if fl[key] and fl[key] not in accepted:
-            raise ScenarioError(f"{source}: [faults].{key} = {fl[key]!r}: unknown; accepted: "
-                                + ", ".join(repr(a) for a in accepted) + " (or '')")
-    if rx["model"] != "firmware":
-        for key in ("frame_drop_probability", "frame_corrupt_probability", "agc_misgain_db"):
-            if fl[key]:
-                raise ScenarioError(f"{source}: [faults].{key} = {fl[key]!r}: frames and the "
-                                    "ADC exist in the firmware receiver only; accepted: 0 with "
-                                    "[receiver].model = 'fast'")
-    if fl["missing_channel"] and len(tones) < 3:
-        raise ScenarioError(f"{source}: [faults].missing_channel = {fl['missing_channel']!r}: "
-                            f"{len(tones)} tones leave fewer than 2 to correlate; accepted: a "
-                            "tone plan of 3 or more")
-    return fl
-
-
-def firmware_config(rx: dict) -> FirmwareConfig:
-    """The firmware configuration a scenario's ``[receiver]`` table describes."""
-    return FirmwareConfig(
-        adc=AdcConfig(rx["adc_bits"], rx["adc_encoding"], rx["adc_mode"], rx["adc_rms_fraction"]),
-        nco=NcoConfig(rx["nco_acc_bits"], rx["nco_lut_addr_bits"], rx["nco_lut_amp_bits"],
-                      rx["nco_update_samples"]),
-        cic=CicConfig(rx["cic_order"], rx["cic_ratio"], rx["cic_delay"]),
-        fir=FirConfig(rx["fir_taps"], rx["fir_decimation"], rx["fir_coef_bits"],
-                      rx["fir_pass_fraction"]),
-        output_bits=OUTPUT_BITS.get(rx["output_datatype"], 16),
-        output_rms_fraction=rx["agc_rms_fraction"],
-        timestamp=TimestampConfig(rx["timestamp_frac_bits"]),
-    )
-
-
-def _check_firmware(rx: dict, source: str) -> None:
-    """Cross-field checks of the firmware receiver (one-line errors naming the field)."""
-    def bad(key, why):
-        return ScenarioError(f"{source}: [receiver].{key} = {rx[key]!r}: {why}")
-
-    if rx["output_datatype"] == "cf32_le":
-        raise bad("output_datatype", "the firmware receiver records integers; accepted: "
-                  "ci16_le, ci8 (or model = 'fast')")
-    if rx["fir_taps"] % 2 == 0:
-        raise bad("fir_taps", "accepted: an odd number (linear-phase FIR)")
-    if rx["adc_mode"] == "vlbi2" and rx["adc_bits"] != 2:
-        raise bad("adc_bits", "adc_mode = 'vlbi2' is a 2-bit quantiser; accepted: 2")
-    try:
-        cfg = firmware_config(rx)
-    except ValueError as e:
-        raise ScenarioError(f"{source}: [receiver]: {e}") from e
-    adc_rate = rx["channel_rate_hz"] * cfg.decimation
-    upd = rx["nco_update_s"] * adc_rate
-    if abs(upd - round(upd)) > 1e-6 or round(upd) % rx["nco_update_samples"]:
-        raise bad("nco_update_s", f"is {upd:g} ADC samples at {adc_rate:g} Hz; accepted: a "
-                  f"multiple of nco_update_samples = {rx['nco_update_samples']}")
-    fps = rx["channel_rate_hz"] / rx["frame_samples"]
-    if fps != int(fps):
-        raise bad("frame_samples", f"does not divide channel_rate_hz = "
-                  f"{rx['channel_rate_hz']:g}; accepted: a divisor (whole frames per second)")
-
-
-def loads(text: str, source: str = "<string>") -> Scenario:
-    """Parse and validate scenario TOML text."""
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{source}: not valid TOML: {e}") from e
-    return from_dict(raw, source)
-
-
-def load(path: str | Path) -> Scenario:
-    """Read and validate a scenario file (the file is only read, never modified)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError as e:
-        raise ScenarioError(f"{p}: no such scenario file") from e
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError(f"{p}: cannot read scenario file: {e}") from e
-    return loads(text, str(p))
-
-
-def default_text() -> str:
-    """The embedded default scenario, as TOML text (what ``rings scenario default`` prints)."""
-    return resources.files("rings_payload").joinpath("data/default_scenario.toml").read_text(
-        encoding="utf-8"
-    )
-
-
-def default() -> Scenario:
-    """The embedded default scenario (the paper's case)."""
-    return loads(default_text(), "<default scenario>")

@@ -1,0 +1,33 @@
+"""Scenarios: a TOML file, validated against a field table, in SI units with units in keys.
+
+* :mod:`.fields` -- the field table (:data:`FIELDS`): every key, its kind, default, range and
+  meaning; the validator, ``rings scenario check`` and docs/scenario.md all read it.
+* :mod:`.sections` -- typed frozen sections made from the table (``scn.receiver.adc_bits``).
+* :mod:`.model` -- :class:`Scenario` and :func:`from_dict` (the cross-field rules).
+* :mod:`.receiver` -- ``[receiver]`` -> the firmware configuration.
+* :mod:`.load` -- TOML text, files, the embedded default (the paper's case).
+"""
+
+from rings_payload.scenario.fields import FIELDS, REQUIRED, Field, check_table, check_value
+from rings_payload.scenario.load import default, default_text, load, loads
+from rings_payload.scenario.model import TABLE_SECTIONS, Scenario, from_dict
+from rings_payload.scenario.receiver import firmware_config
+from rings_payload.scenario.sections import (
+    SECTION_CLASSES,
+    Clock,
+    FaultTable,
+    Link,
+    Noise,
+    Receiver,
+    Session,
+    Station,
+    Target,
+    Tone,
+)
+
+__all__ = [
+    "FIELDS", "REQUIRED", "SECTION_CLASSES", "TABLE_SECTIONS", "Clock", "FaultTable", "Field",
+    "Link", "Noise", "Receiver", "Scenario", "Session", "Station", "Target", "Tone",
+    "check_table", "check_value", "default", "default_text", "firmware_config", "from_dict",
+    "load", "loads",
+]

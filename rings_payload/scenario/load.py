@@ -1,0 +1,49 @@
+"""Reading scenarios: TOML text, files, and the embedded default.
+
+The embedded default (``data/default_scenario.toml``) is the paper's case: two GEO
+satellites at 100 deg W and 80 deg E, a target at 0.7 AU (1e11 m), Ka band 32 GHz with a
+second tone 100 kHz away, the link-budget inputs of the paper's Table 1, a 120 s session at
+1 kHz.  Files are only read, never modified.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from rings_payload.errors import ScenarioError
+from rings_payload.scenario.model import Scenario, from_dict
+
+
+def loads(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate scenario TOML text."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{source}: not valid TOML: {e}") from e
+    return from_dict(raw, source)
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario file (the file is only read, never modified)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError as e:
+        raise ScenarioError(f"{p}: no such scenario file") from e
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"{p}: cannot read scenario file: {e}") from e
+    return loads(text, str(p))
+
+
+def default_text() -> str:
+    """The embedded default scenario, as TOML text (what ``rings scenario default`` prints)."""
+    return resources.files("rings_payload").joinpath("data/default_scenario.toml").read_text(
+        encoding="utf-8"
+    )
+
+
+def default() -> Scenario:
+    """The embedded default scenario (the paper's case)."""
+    return loads(default_text(), "<default scenario>")

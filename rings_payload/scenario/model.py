@@ -1,0 +1,183 @@
+"""The validated scenario: typed sections, the two GEO stations and the tone plan, and
+:func:`from_dict`, which checks a parsed TOML mapping into one (field by field against the
+table, then the cross-field rules)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rings_payload.errors import ScenarioError
+from rings_payload.geometry.timebase import parse_utc
+from rings_payload.scenario.fields import FIELDS, check_table
+from rings_payload.scenario.receiver import check_firmware
+from rings_payload.scenario.sections import (
+    Clock,
+    FaultTable,
+    Link,
+    Noise,
+    Receiver,
+    Session,
+    Station,
+    Target,
+    Tone,
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.  Build one with :func:`load`, :func:`loads` or :func:`default`."""
+
+    session: Session
+    stations: tuple[Station, ...]
+    target: Target
+    link: Link
+    tones: tuple[Tone, ...]
+    receiver: Receiver
+    noise: Noise
+    clock: Clock
+    faults: FaultTable
+    source: str = field(default="<string>", compare=False)
+    epoch: np.datetime64 = field(default=None, compare=False)
+
+    @property
+    def duration_s(self) -> float:
+        """``[session].duration_s``."""
+        return self.session.duration_s
+
+    @property
+    def seed(self) -> int:
+        """``[session].seed``, the root of every random stream."""
+        return self.session.seed
+
+    def replace(self, **sections: dict) -> Scenario:
+        """A copy with some sections' keys updated, re-validated, e.g.
+        ``sc.replace(noise={"thermal": False})``."""
+        raw = self.to_dict()
+        for name, upd in sections.items():
+            if name in ("stations", "tones"):
+                raw[name] = upd
+            else:
+                raw[name] = {**raw[name], **upd}
+        return from_dict(raw, source=self.source + " (modified)")
+
+    def to_dict(self) -> dict:
+        """The scenario as the mapping a TOML file parses to (unset optional floats left
+        out): :func:`from_dict` of it gives this scenario again."""
+        return {
+            "session": self.session.as_dict(),
+            "stations": [s.as_dict() for s in self.stations],
+            "target": self.target.as_dict(),
+            "link": self.link.as_dict(drop_nan=True),
+            "tones": [t.as_dict() for t in self.tones],
+            "receiver": self.receiver.as_dict(),
+            "noise": self.noise.as_dict(),
+            "clock": self.clock.as_dict(drop_nan=True),
+            "faults": self.faults.as_dict(),
+        }
+
+
+#: the sections that are single tables (stations and tones are arrays of tables)
+TABLE_SECTIONS = ("session", "target", "link", "receiver", "noise", "clock", "faults")
+
+
+def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
+    """Validate a parsed scenario mapping; errors name ``source`` and the key."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: expected a TOML document")
+    sections = {s.rstrip("[]") for s in FIELDS}
+    for key in raw:
+        if key not in sections:
+            raise ScenarioError(
+                f"{source}: unknown section [{key}]; accepted sections: "
+                + ", ".join(sorted(sections))
+            )
+    out: dict[str, Any] = {}
+    for sec in TABLE_SECTIONS:
+        out[sec] = check_table(sec, FIELDS[sec], raw.get(sec, {}), f"{source}: [{sec}]")
+    if "epoch_utc" not in (raw.get("session") or {}):
+        raise ScenarioError(f"{source}: [session].epoch_utc: missing; required (UTC start '...Z')")
+    epoch = parse_utc(out["session"]["epoch_utc"], f"{source}: [session].epoch_utc")
+
+    stations = []
+    for i, st in enumerate(raw.get("stations", [])):
+        d = check_table("stations", FIELDS["stations[]"], st, f"{source}: [[stations]][{i}]")
+        stations.append(Station(**d))
+    if len(stations) != 2:
+        raise ScenarioError(
+            f"{source}: [[stations]]: {len(stations)} given; accepted: exactly 2 GEO satellites"
+        )
+    if (stations[0].longitude_deg == stations[1].longitude_deg
+            and stations[0].inclination_deg == stations[1].inclination_deg
+            and stations[0].radius_m == stations[1].radius_m):
+        raise ScenarioError(
+            f"{source}: [[stations]].longitude_deg = {stations[0].longitude_deg!r} for both "
+            "satellites: zero baseline; accepted: two different orbital slots")
+    if stations[0].id == stations[1].id:
+        raise ScenarioError(
+            f"{source}: [[stations]].id = {stations[0].id!r} twice; ids must differ")
+
+    tones = []
+    for i, tn in enumerate(raw.get("tones", [])):
+        d = check_table("tones", FIELDS["tones[]"], tn, f"{source}: [[tones]][{i}]")
+        tones.append(Tone(**d))
+    if len(tones) < 2:
+        raise ScenarioError(
+            f"{source}: [[tones]]: {len(tones)} given; accepted: at least 2 tones "
+            "(a group delay needs a frequency separation)"
+        )
+    freqs = [t.freq_hz for t in tones]
+    if len(set(freqs)) != len(freqs) or len({t.name for t in tones}) != len(tones):
+        raise ScenarioError(f"{source}: [[tones]]: tone names and freq_hz must be unique")
+
+    rx = out["receiver"]
+    for i, t in enumerate(tones):
+        if t.modulation == "noise" and t.noise_bandwidth_hz > rx["fir_pass_fraction"] * \
+                rx["channel_rate_hz"]:
+            raise ScenarioError(
+                f"{source}: [[tones]][{i}].noise_bandwidth_hz = {t.noise_bandwidth_hz!r}: "
+                f"wider than the channel's passband; accepted: at most fir_pass_fraction x "
+                f"channel_rate_hz = {rx['fir_pass_fraction'] * rx['channel_rate_hz']:g} Hz")
+    input_rate = rx["channel_rate_hz"] * rx["decimation"]
+    if out["session"]["duration_s"] * rx["channel_rate_hz"] < 64:
+        raise ScenarioError(
+            f"{source}: [session].duration_s = {out['session']['duration_s']!r}: fewer than 64 "
+            f"samples at channel_rate_hz = {rx['channel_rate_hz']!r}; accepted: >= 64 samples"
+        )
+    if rx["model"] == "firmware":
+        check_firmware(rx, source)
+    if rx["nco_update_s"] * input_rate < 1:
+        raise ScenarioError(
+            f"{source}: [receiver].nco_update_s = {rx['nco_update_s']!r}: shorter than one input "
+            f"sample (1/{input_rate:g} s); accepted: >= one input sample"
+        )
+    _check_faults(out["faults"], stations, tones, rx, source)
+    return Scenario(
+        session=Session(**out["session"]), stations=tuple(stations),
+        target=Target(**out["target"]), link=Link(**out["link"]), tones=tuple(tones),
+        receiver=Receiver(**rx), noise=Noise(**out["noise"]), clock=Clock(**out["clock"]),
+        faults=FaultTable(**out["faults"]), source=source, epoch=epoch,
+    )
+
+
+def _check_faults(fl: dict, stations, tones, rx: dict, source: str) -> None:
+    """Cross-field checks of ``[faults]``: the names it uses exist; the firmware-only faults
+    need the firmware receiver; a missing channel leaves two to correlate."""
+    ids = [s.id for s in stations]
+    names = [t.name for t in tones]
+    for key, accepted in (("station", ids), ("rfi_tone", names), ("missing_channel", names)):
+        if fl[key] and fl[key] not in accepted:
+            raise ScenarioError(f"{source}: [faults].{key} = {fl[key]!r}: unknown; accepted: "
+                                + ", ".join(repr(a) for a in accepted) + " (or '')")
+    if rx["model"] != "firmware":
+        for key in ("frame_drop_probability", "frame_corrupt_probability", "agc_misgain_db"):
+            if fl[key]:
+                raise ScenarioError(f"{source}: [faults].{key} = {fl[key]!r}: frames and the "
+                                    "ADC exist in the firmware receiver only; accepted: 0 with "
+                                    "[receiver].model = 'fast'")
+    if fl["missing_channel"] and len(tones) < 3:
+        raise ScenarioError(f"{source}: [faults].missing_channel = {fl['missing_channel']!r}: "
+                            f"{len(tones)} tones leave fewer than 2 to correlate; accepted: a "
+                            "tone plan of 3 or more")
