@@ -4,7 +4,9 @@ The header follows VDIF's choice of fields (VDIF specification v1.1.1, 2014, vlb
 invalid flag, seconds, frame number within the second, station, thread/channel), plus a
 per-channel sequence number and a CRC so that lost and corrupted frames are detected.  Six
 little-endian 32-bit words (24 bytes), then the payload (the channel's samples exactly as
-they will be recorded: interleaved I/Q, ``ci16_le`` or ``ci8``).  The layout, as data:
+they will be recorded: interleaved I/Q, ``ci16_le`` or ``ci8``).  The layout is the table
+:data:`HEADER_FIELDS` (bit 0 = least significant bit of a word, as in VDIF), packed and
+unpacked by :data:`FRAME_HEADER` (:mod:`firmware_model.bitfields`).
 """
 
 from __future__ import annotations
@@ -14,23 +16,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: (word, first bit, bit count, name, meaning)
-HEADER_FIELDS: tuple[tuple[int, int, int, str, str], ...] = (
-    (0, 31, 1, "invalid", "1: the payload must not be used"),
-    (0, 0, 31, "seconds", "whole seconds of station time of the first sample"),
-    (1, 8, 24, "frame_number", "frame index within that second"),
-    (1, 0, 8, "channel", "tone channel index"),
-    (2, 24, 8, "station", "station index"),
-    (2, 0, 24, "payload_bytes", "payload length in bytes"),
-    (3, 0, 32, "sequence", "per-channel frame counter, every frame produced (mod 2^32)"),
-    (4, 24, 8, "version", "frame format version (1)"),
-    (4, 16, 8, "bits", "bits per sample component of the payload (8 or 16)"),
-    (4, 0, 16, "reserved", "0"),
-    (5, 0, 32, "crc32", "CRC-32 (zlib, ISO-HDLC) of words 0-4 and the payload"),
-)
+from firmware_model.bitfields import BitField, BitLayout, FieldInfo
+
 HEADER_WORDS = 6
 HEADER_BYTES = 4 * HEADER_WORDS
 VERSION = 1
+
+_RINGS = "RINGS frame, firmware_model/README.md"
+#: The frame header as (word, first bit, bit count, name, (meaning, source, default)).
+HEADER_FIELDS: tuple[BitField, ...] = (
+    BitField(0, 31, 1, "invalid", FieldInfo("1: the payload must not be used", _RINGS)),
+    BitField(0, 0, 31, "seconds",
+             FieldInfo("whole seconds of station time of the first sample", _RINGS)),
+    BitField(1, 8, 24, "frame_number", FieldInfo("frame index within that second", _RINGS)),
+    BitField(1, 0, 8, "channel", FieldInfo("tone channel index", _RINGS)),
+    BitField(2, 24, 8, "station", FieldInfo("station index", _RINGS)),
+    BitField(2, 0, 24, "payload_bytes", FieldInfo("payload length in bytes", _RINGS)),
+    BitField(3, 0, 32, "sequence",
+             FieldInfo("per-channel frame counter, every frame produced (mod 2^32)", _RINGS)),
+    BitField(4, 24, 8, "version", FieldInfo("frame format version", _RINGS, VERSION)),
+    BitField(4, 16, 8, "bits",
+             FieldInfo("bits per sample component of the payload (8 or 16)", _RINGS)),
+    BitField(4, 0, 16, "reserved", FieldInfo("reserved, 0", _RINGS)),
+    BitField(5, 0, 32, "crc32",
+             FieldInfo("CRC-32 (zlib, ISO-HDLC) of words 0-4 and the payload", _RINGS)),
+)
+#: packer and unpacker of :data:`HEADER_FIELDS`
+FRAME_HEADER = BitLayout("RINGS frame", HEADER_WORDS, HEADER_FIELDS)
 
 
 class FrameError(ValueError):
@@ -38,21 +50,53 @@ class FrameError(ValueError):
 
 
 def pack_header(fields: dict) -> bytes:
-    words = [0] * HEADER_WORDS
-    for w, lsb, nb, name, _ in HEADER_FIELDS:
-        v = int(fields.get(name, 0))
-        if not 0 <= v < (1 << nb):
-            raise ValueError(f"frame header field {name} = {v}; accepted: 0 to {(1 << nb) - 1}")
-        words[w] |= v << lsb
-    return np.array(words, dtype="<u4").tobytes()
+    """The header bytes of a frame.
+
+    Parameters
+    ----------
+    fields : dict
+        Field name (of :data:`HEADER_FIELDS`) -> int; fields not given take their default.
+
+    Returns
+    -------
+    bytes
+        :data:`HEADER_BYTES` bytes: the six words, little-endian.
+
+    Raises
+    ------
+    firmware_model.bitfields.BitFieldError
+        (a ``ValueError``) naming the field, the value and its range, for a value that does
+        not fit or an unknown field.
+
+    Notes
+    -----
+    Bit 0 is the least significant bit of a little-endian 32-bit word (as in VDIF).
+    """
+    return FRAME_HEADER.pack(fields).tobytes()
 
 
 def unpack_header(buf: bytes) -> dict:
+    """The inverse of :func:`pack_header`.
+
+    Parameters
+    ----------
+    buf : bytes
+        A frame, or at least its first :data:`HEADER_BYTES` bytes.
+
+    Returns
+    -------
+    dict
+        Every field of :data:`HEADER_FIELDS`, name -> int.
+
+    Raises
+    ------
+    FrameError
+        When ``buf`` is shorter than a header.
+    """
     if len(buf) < HEADER_BYTES:
         raise FrameError(f"{len(buf)} bytes: shorter than a {HEADER_BYTES}-byte frame header")
-    words = np.frombuffer(buf[:HEADER_BYTES], dtype="<u4").astype(np.int64)
-    return {name: int((words[w] >> lsb) & ((1 << nb) - 1)) for w, lsb, nb, name, _ in
-            HEADER_FIELDS}
+    words = np.frombuffer(buf, dtype="<u4", count=HEADER_WORDS)
+    return {name: int(v) for name, v in FRAME_HEADER.unpack(words).items()}
 
 
 @dataclass

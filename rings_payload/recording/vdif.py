@@ -26,7 +26,10 @@ https://vlbi.org/wp-content/uploads/2019/03/VDIF_specification_Release_1.1.1.pdf
   frame ``k + 1``, as DiFX expects.
 
 The header layout is the data table :data:`HEADER_FIELDS` (word, first bit, bit count, name,
-description); :func:`pack_headers` is the one packer and uses only that table.
+and meaning, source and default), bit 0 being the least significant bit of a little-endian
+32-bit word as in the VDIF specification; :data:`VDIF_HEADER`
+(:class:`firmware_model.bitfields.BitLayout`) packs and unpacks it, for all frames of a
+chunk at once.
 
 Time stamps
 -----------
@@ -57,54 +60,9 @@ gets a frame for every frame time from the earliest to the latest covered by any
 
 Sample conversion
 -----------------
-``x`` is one recorded component (I or Q).  Per thread, from the first
-:data:`RMS_SAMPLES` samples of the data file: ``rms = sqrt(mean(x**2))`` over both
-components (the receiver's AGC makes this ``agc_rms_fraction * (2**(b-1) - 1)`` counts for
-``ci*`` recordings, but measuring it also covers ``cf32_le`` and other receivers).  The
-decoder levels are those of baseband's VDIF decoder (``baseband.base.encoding``, after
-mark5access); the encoder below is their exact inverse for every code it emits.
-
-Integer recordings (``ci16_le``, ``ci8``; ``src_bits`` = 16 or 8), VDIF code ``c`` and the
-value baseband decodes:
-
-8 bits
-    ``c = clip(floor(x / 2**s), -128, 127) + 128`` (i.e. ``(x >> s) + 128``); baseband decodes
-    ``(c - 127.5) / 35.5``, i.e. ``(c - 127.5) * 2**s`` recorded counts.
-4 bits
-    ``c = clip(sgn(x) * floor((|x| + 2**(s-1)) / 2**s), -7, 7) + 8`` (``s = 0``:
-    ``clip(x, -7, 7) + 8``); baseband decodes ``(c - 8) / 2.95``, i.e. ``(c - 8) * 2**s``
-    recorded counts.
-2 bits
-    ``c = 0`` if ``x <= -T``, ``1`` if ``-T < x < 0``, ``2`` if ``0 <= x < T``, ``3`` if
-    ``x >= T``; baseband decodes ``-3.316505, -1, +1, +3.316505``.
-
-- 8 bits: VDIF's 8-bit grid has no zero level (levels ``+-0.5, +-1.5, ... +-127.5``), so the
-  arithmetic right shift ``x >> s`` (a floor) is rounding to the nearest level, ties (``x`` a
-  multiple of ``2**s``) upward; saturation is symmetric (``+-127.5``).  ``ci8`` recordings map
-  directly (``s = 0``: ``c = x + 128``, the sign bit flipped; lossless), which decodes to
-  ``(x + 0.5) / 35.5``: the half-count offset of the offset-binary grid.  For ``ci16_le`` the
-  offset is half a *recorded* count, ``2**-(s+1)`` of a VDIF step.
-  ``s = round(log2(rms / 35.5))``, clamped to ``[0, src_bits - 8]``.
-- 4 bits: round half away from zero, symmetric saturation at ``+-7`` (code 0, level -8, is never
-  emitted).  ``s = round(log2(rms / 2.95))``, clamped to ``[0, src_bits - 4]``.
-- 2 bits: the VLBI two-bit sampler: sign bit and magnitude bit, thresholds at ``0`` and
-  ``+-T`` with ``T = max(1, round(rms))`` counts (1 sigma: the threshold for which
-  baseband's high level 3.316505 is the optimal reconstruction, the mean magnitude beyond
-  1 sigma over the mean below it; mark5access uses 3.3359); ``x = 0`` counts as positive,
-  ``|x| = T`` as high.
-
-The targets 35.5 and 2.95 are the decoder's own "1 sigma" scalings (``EIGHT_BIT_1_SIGMA``,
-``FOUR_BIT_1_SIGMA`` in ``baseband.base.encoding``), so baseband decodes to an RMS of about 1
-(within a factor 2**0.5, the shift being a power of two); 2.95 is also close to the optimum
-step of a 16-level uniform quantiser for Gaussian noise, 0.3352 sigma (J. Max, "Quantizing
-for minimum distortion", IRE Trans. Inf. Theory IT-6, 7 (1960)), i.e. sigma = 2.98 steps.
-
-Float recordings (``cf32_le``): ``y = x * g`` with ``g = 35.5 / rms`` (8 bits), ``2.95 / rms``
-(4 bits) or ``1 / rms`` (2 bits, ``T = 1``), then the rows above with ``s = 0`` (``floor(y)``
-for 8 bits, round half away from zero for 4 bits).  Non-finite samples are refused.
-
-The summary returned by :func:`export_vdif` lists, per thread, ``rms``, ``shift`` (8 and
-4 bits, integer recordings), ``threshold`` (2 bits) and ``scale`` (``g``, float recordings).
+Per thread, a :class:`~rings_payload.recording.vdif_quantiser.Quantiser` maps the recorded
+components to VDIF codes, set from the RMS of the first samples; the mapping and the decoder
+levels it inverts are documented in :mod:`rings_payload.recording.vdif_quantiser`.
 
 Station ID
 ----------
@@ -116,46 +74,62 @@ different station names may give the same two characters.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from firmware_model.bitfields import BitField, BitLayout, FieldInfo
 from rings_payload.errors import RecordingError, RingsError
 from rings_payload.recording.collection import read_collection
 from rings_payload.recording.reader import Recording, open_recording
+from rings_payload.recording.vdif_quantiser import Quantiser, pack_payload
 from rings_payload.util.atomic import atomic_path, refuse_existing
 
 # ----------------------------------------------------------------------------- header table
+#: the VDIF version number written (baseband's default; the VLBA RDBE sample file's too)
+VDIF_VERSION = 1
+_W03 = "VDIF specification 1.1.1 (2014), data frame header, word "
+_EDV = ("VDIF specification 1.1.1 (2014), data frame header, words 4-7: extended data "
+        "version and extended user data (EDV 0: all zero)")
 #: The VDIF data-frame header, non-legacy (8 words of 32 bits, little-endian), as
-#: (word, first bit, bit count, name, description), from the VDIF specification v1.0 (2009) /
-#: v1.1.1 (2014), vlbi.org; words 4-7 are EDV 0 (no extended user data), all zero.
-HEADER_FIELDS: tuple[tuple[int, int, int, str, str], ...] = (
-    (0, 31, 1, "invalid_data", "1: the frame's data are not valid"),
-    (0, 30, 1, "legacy_mode", "0: the 32-byte (8-word) header"),
-    (0, 0, 30, "seconds", "seconds from the reference epoch"),
-    (1, 30, 2, "unassigned", "unassigned, 0"),
-    (1, 24, 6, "ref_epoch", "reference epoch: half-years since 2000-01-01 00:00 UTC"),
-    (1, 0, 24, "frame_nr", "frame number within the second, from 0"),
-    (2, 29, 3, "vdif_version", "VDIF version number"),
-    (2, 24, 5, "log2_nchan", "log2 of the number of channels in the frame"),
-    (2, 0, 24, "frame_length", "frame length including the header, in units of 8 bytes"),
-    (3, 31, 1, "complex_data", "1: complex samples"),
-    (3, 26, 5, "bits_per_sample_minus_1", "bits per sample component, minus 1"),
-    (3, 16, 10, "thread_id", "thread ID"),
-    (3, 0, 16, "station_id", "station ID: two ASCII characters or a 16-bit number"),
-    (4, 24, 8, "edv", "extended data version; 0: no extended user data"),
-    (4, 0, 24, "eud_4", "extended user data (0 for EDV 0)"),
-    (5, 0, 32, "eud_5", "extended user data (0 for EDV 0)"),
-    (6, 0, 32, "eud_6", "extended user data (0 for EDV 0)"),
-    (7, 0, 32, "eud_7", "extended user data (0 for EDV 0)"),
+#: (word, first bit, bit count, name, (meaning, source, default)); words 4-7 are EDV 0 (no
+#: extended user data), all zero.
+HEADER_FIELDS: tuple[BitField, ...] = (
+    BitField(0, 31, 1, "invalid_data", FieldInfo("1: the frame's data are not valid", _W03 + "0")),
+    BitField(0, 30, 1, "legacy_mode", FieldInfo("0: the 32-byte (8-word) header", _W03 + "0")),
+    BitField(0, 0, 30, "seconds", FieldInfo("seconds from the reference epoch", _W03 + "0")),
+    BitField(1, 30, 2, "unassigned", FieldInfo("unassigned, 0", _W03 + "1")),
+    BitField(1, 24, 6, "ref_epoch",
+             FieldInfo("reference epoch: half-years since 2000-01-01 00:00 UTC", _W03 + "1")),
+    BitField(1, 0, 24, "frame_nr",
+             FieldInfo("frame number within the second, from 0", _W03 + "1")),
+    BitField(2, 29, 3, "vdif_version", FieldInfo("VDIF version number", _W03 + "2", VDIF_VERSION)),
+    BitField(2, 24, 5, "log2_nchan",
+             FieldInfo("log2 of the number of channels in the frame", _W03 + "2")),
+    BitField(2, 0, 24, "frame_length",
+             FieldInfo("frame length including the header, in units of 8 bytes", _W03 + "2")),
+    BitField(3, 31, 1, "complex_data", FieldInfo("1: complex samples", _W03 + "3")),
+    BitField(3, 26, 5, "bits_per_sample_minus_1",
+             FieldInfo("bits per sample component, minus 1", _W03 + "3")),
+    BitField(3, 16, 10, "thread_id", FieldInfo("thread ID", _W03 + "3")),
+    BitField(3, 0, 16, "station_id",
+             FieldInfo("station ID: two ASCII characters or a 16-bit number", _W03 + "3")),
+    BitField(4, 24, 8, "edv", FieldInfo("extended data version; 0: no extended user data", _EDV)),
+    BitField(4, 0, 24, "eud_4", FieldInfo("extended user data (0 for EDV 0)", _EDV)),
+    BitField(5, 0, 32, "eud_5", FieldInfo("extended user data (0 for EDV 0)", _EDV)),
+    BitField(6, 0, 32, "eud_6", FieldInfo("extended user data (0 for EDV 0)", _EDV)),
+    BitField(7, 0, 32, "eud_7", FieldInfo("extended user data (0 for EDV 0)", _EDV)),
 )
 HEADER_WORDS = 8
 HEADER_BYTES = 4 * HEADER_WORDS
-_FIELD_INDEX = {f[3]: f for f in HEADER_FIELDS}
+#: packer and unpacker of :data:`HEADER_FIELDS` (vectorised over frames)
+VDIF_HEADER = BitLayout("VDIF", HEADER_WORDS, HEADER_FIELDS)
+#: field name -> int or int array; returns ``<u4`` words of shape ``(..., 8)``
+pack_headers = VDIF_HEADER.pack
+#: ``(..., 8)`` header words -> field name -> ``int64`` array
+unpack_headers = VDIF_HEADER.unpack
 
-VDIF_VERSION = 1
 #: bits per sample component accepted by ``--bits``
 BITS_ACCEPTED = (8, 4, 2)
 #: upper limit on the frame payload (our choice, see the module docstring)
@@ -166,145 +140,9 @@ MAX_PAYLOAD_BYTES = 8192
 PREFERRED_MIN_FRAMES_PER_SECOND = 2
 #: VDIF frame lengths are counted in units of 8 bytes (the header's word 2, VDIF v1.0)
 FRAME_LENGTH_UNIT_BYTES = 8
-#: samples read to measure the RMS that sets the requantiser
-RMS_SAMPLES = 65536
 #: samples per thread converted per write (bounds the memory used)
 CHUNK_SAMPLES = 1 << 20
-#: decoder scalings of baseband (``baseband.base.encoding``, after mark5access): a decoded
-#: value of 1 is 35.5 steps (8 bits) or 2.95 steps (4 bits); the 2-bit levels are +-1, +-3.316505
-EIGHT_BIT_1_SIGMA = 35.5
-FOUR_BIT_1_SIGMA = 2.95
-OPTIMAL_2BIT_HIGH = 3.316505
-TARGET_RMS_STEPS = {8: EIGHT_BIT_1_SIGMA, 4: FOUR_BIT_1_SIGMA, 2: 1.0}
-#: bits of one component of the integer datatypes
-_SRC_BITS = {"ci16_le": 16, "ci8": 8}
 _NS_PER_S = 10**9
-_MAX_REF_EPOCH = (1 << 6) - 1  # 6-bit field: 2000-01-01 .. 2031-07-01
-
-
-def pack_headers(values: dict) -> np.ndarray:
-    """Pack VDIF header fields into 32-bit words, using :data:`HEADER_FIELDS` only.
-
-    Parameters
-    ----------
-    values : dict
-        Field name -> integer or integer array (arrays broadcast together); fields not given
-        are 0.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``uint32`` little-endian words, shape ``broadcast shape + (8,)``.
-
-    Raises
-    ------
-    ValueError
-        For an unknown field name or a value that does not fit its bit count.
-    """
-    unknown = set(values) - set(_FIELD_INDEX)
-    if unknown:
-        raise ValueError(f"unknown VDIF header fields: {sorted(unknown)}")
-    arrays = {k: np.asarray(v, dtype=np.int64) for k, v in values.items()}
-    shape = np.broadcast_shapes(*(a.shape for a in arrays.values())) if arrays else ()
-    words = np.zeros(shape + (HEADER_WORDS,), dtype=np.uint64)
-    for name, a in arrays.items():
-        word, first_bit, n_bits, _, _ = _FIELD_INDEX[name]
-        if np.any((a < 0) | (a >= (1 << n_bits))):
-            bad = a[(a < 0) | (a >= (1 << n_bits))].flat[0]
-            raise ValueError(f"VDIF header field {name} = {bad} does not fit {n_bits} bits")
-        words[..., word] |= np.broadcast_to(a, shape).astype(np.uint64) << np.uint64(first_bit)
-    return words.astype("<u4")
-
-
-def unpack_headers(words: np.ndarray) -> dict:
-    """The inverse of :func:`pack_headers`: field name -> ``int64`` array."""
-    w = np.asarray(words, dtype=np.uint64)
-    return {name: ((w[..., word] >> np.uint64(first)) & np.uint64((1 << n) - 1)).astype(np.int64)
-            for word, first, n, name, _ in HEADER_FIELDS}
-
-
-# ----------------------------------------------------------------------------- conversion
-@dataclass(frozen=True)
-class Quantiser:
-    """The per-thread conversion from recorded components to VDIF codes (module docstring).
-
-    Attributes
-    ----------
-    datatype : str
-        The recording's ``core:datatype``.
-    bits : int
-        Bits per VDIF sample component.
-    rms : float
-        Measured RMS of one component, recorded units.
-    shift : int or None
-        Right shift ``s`` (8 and 4 bits, integer recordings).
-    threshold : float or None
-        Two-bit threshold ``T`` (counts for integer recordings, 1 for float recordings).
-    scale : float or None
-        Gain ``g`` applied to float recordings.
-    """
-
-    datatype: str
-    bits: int
-    rms: float
-    shift: int | None = None
-    threshold: float | None = None
-    scale: float | None = None
-
-    @classmethod
-    def choose(cls, rec: Recording, bits: int) -> Quantiser:
-        """The conversion for ``rec`` at ``bits``, from the RMS of its first samples."""
-        n = min(RMS_SAMPLES, rec.n_samples)
-        head = np.asarray(rec.read(0, n), dtype=np.float64)
-        if not np.all(np.isfinite(head)):
-            raise RecordingError(f"{rec.data_path}: non-finite samples among the first {n}; "
-                                 "accepted: finite values")
-        rms = float(np.sqrt(np.mean(head * head))) if head.size else 0.0
-        target = TARGET_RMS_STEPS[bits]
-        if rec.datatype in _SRC_BITS:
-            if bits == 2:
-                return cls(rec.datatype, bits, rms, threshold=float(max(1, math.floor(rms + 0.5))))
-            s = round(math.log2(rms / target)) if rms > 0 else 0
-            s = min(max(s, 0), _SRC_BITS[rec.datatype] - bits)
-            return cls(rec.datatype, bits, rms, shift=int(s))
-        g = target / rms if rms > 0 else 1.0
-        return cls(rec.datatype, bits, rms, threshold=1.0 if bits == 2 else None, scale=g)
-
-    def codes(self, x: np.ndarray) -> np.ndarray:
-        """VDIF codes (``uint8``, ``0 .. 2**bits - 1``) of the recorded components ``x``."""
-        if self.scale is None:
-            v = np.asarray(x, dtype=np.int32)
-            s = self.shift or 0
-        else:
-            v = np.asarray(x, dtype=np.float64) * self.scale
-            s = 0
-        if self.bits == 2:
-            t = self.threshold
-            c = np.where(v >= 0, np.where(v >= t, 3, 2), np.where(v <= -t, 0, 1))
-        elif self.bits == 8:
-            q = (v >> s) if self.scale is None else np.floor(v)
-            c = np.clip(q, -128, 127) + 128
-        else:  # 4 bits: round half away from zero, symmetric saturation
-            if self.scale is None:
-                a = np.abs(v)
-                m = a if s == 0 else (a + (1 << (s - 1))) >> s
-            else:
-                m = np.floor(np.minimum(np.abs(v), 8.0) + 0.5)
-            c = np.clip(np.sign(v) * m, -7, 7) + 8
-        return c.astype(np.uint8)
-
-    def summary(self) -> dict:
-        return {"datatype": self.datatype, "rms": self.rms, "shift": self.shift,
-                "threshold": self.threshold, "scale": self.scale}
-
-
-def pack_payload(codes: np.ndarray, bits: int) -> np.ndarray:
-    """Pack codes (components in time order, I before Q) into bytes, first code in the least
-    significant bits (VDIF: LSB first in little-endian words, so byte by byte too)."""
-    per_byte = 8 // bits
-    c = codes.reshape(-1, per_byte).astype(np.uint8)
-    shifts = (np.arange(per_byte, dtype=np.uint8) * bits).astype(np.uint8)
-    return np.bitwise_or.reduce(c << shifts, axis=1).astype(np.uint8)
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -366,7 +204,7 @@ def _samples_per_frame(fs: int, bits: int, where: str) -> int:
     max_spf = MAX_PAYLOAD_BYTES * 8 // (2 * bits)
     for min_fps in (PREFERRED_MIN_FRAMES_PER_SECOND, 1):
         for spf in range(max_spf - max_spf % step, 0, -step):
-            if fs % spf == 0 and min_fps <= fs // spf < (1 << _FIELD_INDEX["frame_nr"][2]):
+            if fs % spf == 0 and min_fps <= fs // spf <= VDIF_HEADER["frame_nr"].max_value:
                 return spf
     raise RecordingError(
         f"{where}: core:sample_rate = {fs} Hz: no VDIF frame for {bits}-bit complex samples; "
@@ -380,7 +218,7 @@ def _ref_epoch(start: np.datetime64, where: str) -> tuple[int, int]:
     month = int(start.astype("datetime64[M]").astype(np.int64))  # months since 1970-01
     year, m0 = 1970 + month // 12, month % 12
     index = 2 * (year - 2000) + (1 if m0 >= 6 else 0)
-    if not 0 <= index <= _MAX_REF_EPOCH:
+    if not 0 <= index <= VDIF_HEADER["ref_epoch"].max_value:
         raise RecordingError(f"{where}: captures[0].core:datetime = {start}: outside the VDIF "
                              "reference epochs; accepted: 2000-01-01 to 2031-12-31 UTC")
     epoch = np.datetime64(f"{year:04d}-{'07' if m0 >= 6 else '01'}-01", "ns")
@@ -459,9 +297,9 @@ def export_vdif(inputs: list[str | Path], out: str | Path, bits: int = 8,
                 f"{first.meta['captures'][0]['core:datetime']} (the start of "
                 f"{first.meta_path.name}; one common start per VDIF file)")
         tid = g["rings:tone_index"]
-        if not 0 <= tid < (1 << _FIELD_INDEX["thread_id"][2]):
+        if not 0 <= tid <= VDIF_HEADER["thread_id"].max_value:
             raise RecordingError(f"{r.meta_path}: rings:tone_index = {tid}: not a VDIF thread "
-                                 "ID; accepted: 0 to 1023")
+                                 f"ID; accepted: 0 to {VDIF_HEADER['thread_id'].max_value}")
         if tid in threads:
             raise RecordingError(
                 f"{r.meta_path}: rings:tone_index = {tid}: already the thread of "
@@ -492,7 +330,7 @@ def export_vdif(inputs: list[str | Path], out: str | Path, bits: int = 8,
         t.quantiser = Quantiser.choose(t.rec, bits)
     f_first = n0 // spf
     f_end = max(-(-(t.runs[-1][1] + t.runs[-1][2]) // spf) for t in threads.values())
-    if sec0 + (f_end - 1) // fps >= 1 << _FIELD_INDEX["seconds"][2]:
+    if sec0 + (f_end - 1) // fps > VDIF_HEADER["seconds"].max_value:
         raise RecordingError(f"{where}: the recording ends beyond the 30-bit seconds counter "
                              "of its VDIF reference epoch; accepted: shorter recordings")
 

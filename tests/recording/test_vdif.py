@@ -27,11 +27,11 @@ from rings_payload.emulator.session import generate
 from rings_payload.recording.reader import open_recording
 from rings_payload.recording.vdif import (
     HEADER_FIELDS,
-    RMS_SAMPLES,
     export_vdif,
     pack_headers,
     unpack_headers,
 )
+from rings_payload.recording.vdif_quantiser import RMS_SAMPLES
 from rings_payload.recording.writer import RecordingWriter
 
 EPOCH = "2025-03-14T01:02:03.000000000Z"
