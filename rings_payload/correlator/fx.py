@@ -25,10 +25,11 @@ clock estimate):
 3. **Cross power spectrum**: ``V(f) = Z1(f) conj(Z2(f))`` averaged over the AP's segments
    (``V_a``, one row per AP, summed in double precision and kept in single, written to
    HDF5).
-4. **Fringe fit** (:func:`_fringe_fit`): the AP-averaged ``V(f)`` has phase ``phi0 + 2 pi f
-   tau_r`` for a residual delay ``tau_r`` (station 2's signal late by ``tau_r`` relative to
-   the model).  Delay and fringe rate are searched together (the peak of the FFT over APs
-   of the lag spectra of ``V``, averaged to at most 256 spectral points); the rate is
+4. **Fringe fit** (:func:`~rings_payload.correlator.fringe.fringe_fit`): the AP-averaged
+   ``V(f)`` has phase ``phi0 + 2 pi f tau_r`` for a residual delay ``tau_r`` (station 2's
+   signal late by ``tau_r`` relative to the model).  Delay and fringe rate are searched
+   together (the peak of the FFT over APs of the lag spectra of ``V``, averaged to at most
+   256 spectral points); the rate is
    refined by a line through the phases of the peak lag's AP series summed in 8
    consecutive groups; the APs are stopped at that rate and averaged in those groups;
    ``tau_r`` is the peak of the coherent sum ``|sum_f V(f) e^{-2 pi j f tau}|`` of their
@@ -52,12 +53,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numba import njit
 from scipy import fft as sfft
 
+from rings_payload.correlator.fringe import fringe_fit
+from rings_payload.correlator.fxresult import FxResult
 from rings_payload.correlator.pipeline import gather, setup
 from rings_payload.correlator.rotation import anchored, kinks, rotate_into, tolerance
 from rings_payload.errors import RecordingError
@@ -159,41 +161,6 @@ def _finish_aps(acc, cnt, g, Vc, power, V):
         vi[:] = 0.0
 
 
-@njit(cache=True)
-def _abs2(G, out):
-    """``out = |G|^2`` (complex64 in, float32 out; a loop LLVM vectorises)."""
-    g = G.reshape(-1).view(np.float32)
-    o = out.reshape(-1)
-    for i in range(o.size):
-        o[i] = g[2 * i] * g[2 * i] + g[2 * i + 1] * g[2 * i + 1]
-
-
-GRID_BYTES = 1 << 20  # the fringe search's lag x rate grid, a block of lags at a time
-GROUPS = 8  # AP groups whose estimates' scatter gives the formal sigma
-UPSAMPLE = 16  # lag-function interpolation factor of the fringe search
-
-
-def _lag_peak(vm: np.ndarray, fs: float):
-    """Residual delay ``tau_r`` maximising ``|sum_f V(f) e^{-2 pi j f tau}|`` of the spectrum
-    ``vm`` (FFT order; or of each row of a 2-D ``vm``): the lag function (spectrum
-    zero-padded at its ends, 16x interpolated) peaks at ``-tau_r``; parabolic interpolation
-    between its samples."""
-    v = np.atleast_2d(vm)
-    n = v.shape[1]
-    P = np.zeros((v.shape[0], UPSAMPLE * n), dtype=np.complex128)
-    P[:, : n // 2] = v[:, : n // 2]
-    P[:, -(n - n // 2):] = v[:, n // 2:]
-    lag = np.abs(sfft.ifft(P, axis=1, overwrite_x=True))
-    m = lag.shape[1]
-    r = np.arange(lag.shape[0])
-    q = np.argmax(lag, axis=1)
-    a, b, c = lag[r, q - 1], lag[r, q], lag[r, (q + 1) % m]
-    den = a - 2 * b + c
-    frac = np.where(den != 0, 0.5 * (a - c) / np.where(den != 0, den, 1.0), 0.0)
-    tau = -(np.where(q < m // 2, q, q - m) + frac) / (UPSAMPLE * fs)
-    return tau if np.ndim(vm) == 2 else float(tau[0])
-
-
 def _segment_plan(su, r1, r2, n: int, segs: np.ndarray):
     """Per FFT segment of station 1 (file samples ``s n .. s n + n - 1``) that both stations
     hold whole: the mask of those, station 1's and station 2's file starts, the fractional
@@ -215,106 +182,6 @@ def _segment_plan(su, r1, r2, n: int, segs: np.ndarray):
     i2 = file_at(r2, G2)
     ok &= (i2 >= 0) & (file_at(r2, G2 + n - 1) == i2 + n - 1)
     return ok, i1[ok], i2[ok], delta[ok], t1c[ok]
-
-
-@dataclass
-class FxResult:
-    tone: str
-    freq_hz: float
-    delay_s: float  # measured differential delay t1 - t2 at t1_s
-    sigma_s: float
-    apriori_delay_s: float
-    residual_delay_s: float
-    residual_rate_hz: float
-    t1_s: float
-    n_ap: int
-    ap_s: float
-    fft_len: int
-    segments_per_ap: int
-    freqs_hz: np.ndarray
-    ap_t1_s: np.ndarray
-    vis_fft_order: np.ndarray  # (n_ap, fft_len) cross power spectra, FFT bin order
-    snr: float
-
-    @property
-    def visibilities(self) -> np.ndarray:
-        """``(n_ap, fft_len)`` cross power spectra in frequency order (``freqs_hz``)."""
-        return sfft.fftshift(self.vis_fft_order, axes=1)
-
-    def summary(self, truth=None) -> dict:
-        d = {"mode": "fx", "tone": self.tone, "freq_hz": self.freq_hz,
-             "delay_s": self.delay_s, "delay_sigma_s": self.sigma_s,
-             "apriori_delay_s": self.apriori_delay_s,
-             "residual_delay_s": self.residual_delay_s,
-             "residual_rate_hz": self.residual_rate_hz, "t1_s": self.t1_s, "n_ap": self.n_ap,
-             "ap_s": self.ap_s, "fft_len": self.fft_len,
-             "segments_per_ap": self.segments_per_ap, "fringe_snr": self.snr}
-        if truth is not None:
-            d["delay_true_s"] = float(truth.delay_at(self.t1_s))
-            d["delay_error_s"] = self.delay_s - d["delay_true_s"]
-        return d
-
-    def plot(self, path: Path, force: bool = False) -> Path:
-        """The fringe as a picture: the rate-stopped, delay-removed mean cross spectrum
-        (amplitude and phase against frequency: a flat phase is a fitted delay), the lag
-        function about its peak, and the AP phases against time."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from rings_payload.util.plots import save_png
-
-        V, t, n = self.vis_fft_order, self.ap_t1_s, self.fft_len
-        fs = n * self.segments_per_ap / self.ap_s
-        f = sfft.fftfreq(n, 1.0 / fs)
-        w = np.exp(-2j * np.pi * self.residual_rate_hz * (t - t.mean()))
-        e = np.exp(-2j * np.pi * f * self.residual_delay_s)
-        vm = (w @ V) / V.shape[0] * e
-        order = np.argsort(f)
-        P = np.zeros(UPSAMPLE * n, dtype=complex)  # the lag function, as in _lag_peak
-        P[: n // 2], P[-(n - n // 2):] = vm[: n // 2], vm[n // 2:]
-        lag = sfft.fftshift(np.abs(sfft.ifft(P)))
-        lag_s = (np.arange(lag.size) - lag.size // 2) / (UPSAMPLE * fs)
-        near = np.abs(lag_s) <= 8 / fs
-        fig, ax = plt.subplots(3, 1, figsize=(8, 8))
-        ax[0].plot(f[order] / 1e3, np.abs(vm[order]), lw=0.8)
-        ax[0].set_yscale("log")
-        ax[0].set_ylabel("|V| (rate stopped)")
-        a2 = ax[0].twinx()
-        a2.plot(f[order] / 1e3, np.angle(vm[order]), ".", ms=1.5, color="C1")
-        a2.set_ylabel("phase [rad], delay removed")
-        ax[0].set_xlabel("frequency from the channel centre [kHz]")
-        ax[1].plot(-lag_s[near] * 1e6, lag[near], lw=0.8)
-        ax[1].set_xlabel("lag from the fitted residual delay [us]")
-        ax[1].set_ylabel("|lag function|")
-        ax[2].plot(t - t[0], np.angle((V @ e) * w), ".", ms=2)
-        ax[2].set_xlabel("AP centre from the first [s]")
-        ax[2].set_ylabel("AP phase [rad]")
-        for a in ax:
-            a.grid(alpha=0.3)
-        fig.suptitle(f"FX {self.tone}: delay {self.delay_s:.12f} s +/- {self.sigma_s:.2e} s, "
-                     f"residual {self.residual_delay_s:+.3e} s, rate "
-                     f"{self.residual_rate_hz:+.4f} Hz, SNR {self.snr:.1f}", fontsize=9)
-        return save_png(fig, path, force)
-
-    def write(self, path: Path, force: bool = False) -> Path:
-        import json
-
-        import h5py
-
-        from rings_payload.correlator.products import jsonable
-        from rings_payload.util.atomic import atomic_path
-
-        with atomic_path(path, force) as tmp, h5py.File(tmp, "w") as f:
-            f.attrs["summary_json"] = json.dumps(jsonable(self.summary()))
-            g = f.create_group("fx")
-            g["freqs_hz"], g["ap_t1_s"] = self.freqs_hz, self.ap_t1_s
-            g["visibilities"] = self.visibilities
-            g.attrs["convention"] = ("V_a(f) = Z1(f) conj(Z2(f)) after fringe rotation and "
-                                     "fractional-delay correction; phase = phi0 + 2 pi f "
-                                     "tau_r, tau_r the residual delay of station 2")
-        return Path(path)
 
 
 def _pick(rs, tone):
@@ -447,61 +314,6 @@ def ap_task(task: dict):
     return V, cnt, t, lags, power
 
 
-def _fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, dt_ap: float):
-    """``(tau_r, rate_hz, sigma_s, Vm)``: the residual delay and fringe rate of the
-    visibilities ``V`` (``(n_ap, N)``, FFT order; ``lags`` their coarse lag spectra, ``(n_lag,
-    n_ap)``; ``times`` the AP centres), the delay's formal sigma and the rate-stopped mean
-    spectrum.
-
-    1. Coarse delay and rate together (DiFX-style fringe search): the lag spectra of the
-       coarse spectra (one per AP, single precision: only the peak is used), Fourier
-       transformed over APs on a grid zero-padded to twice the APs (the rate found is
-       within ``1/(4 T)`` of the peak, ``T`` the span), :data:`GRID_BYTES` at a time.
-       ``sum_k V e^{+2 pi j f tau}`` peaks at ``tau = -tau_r``, and the transform over APs
-       of ``V_a ~ e^{+2 pi j nu t_a}`` at ``+nu``.
-    2. The fine rate: a line through the phases of the peak lag's AP series (stopped at the
-       coarse rate) summed in :data:`GROUPS` consecutive groups of APs (within ``1/(4 T)``
-       the phase moves less than a quarter turn over the span, so no phase is ambiguous).
-    3. The APs stopped at the fine rate and averaged in those groups (``Vg``, the only full
-       pass over ``V``); ``tau_r``: the lag peak (:func:`_lag_peak`) of their mean weighted
-       by their sizes (= the mean over APs); the formal sigma: the scatter of the groups'
-       own lag peaks divided by ``sqrt(G)``."""
-    n_ap, n = V.shape
-    m = sfft.next_fast_len(2 * n_ap)  # rate grid 2x oversampled (a length pocketfft does fast)
-    nb = max(1, min(lags.shape[0], GRID_BYTES // (8 * m)))  # lags per block of the grid
-    grid = np.zeros((nb, m), dtype=np.complex64)  # (lag, AP) -> (lag, rate), reused
-    p = np.empty((nb, m), dtype=np.float32)
-    best, il, ir = -1.0, 0, 0
-    for l0 in range(0, lags.shape[0], nb):
-        g = grid[: min(nb, lags.shape[0] - l0)]
-        g[:, :n_ap] = lags[l0: l0 + g.shape[0]]
-        g[:, n_ap:] = 0
-        G = sfft.fft(g, axis=1, overwrite_x=True)  # g is refilled for the next block
-        _abs2(G, p[: g.shape[0]])
-        q = int(np.argmax(p[: g.shape[0]]))
-        if p.flat[q] > best:
-            best, il, ir = float(p.flat[q]), l0 + q // m, q % m
-    nu0 = float(sfft.fftfreq(m, dt_ap)[ir])
-    tc = float(times.mean())
-    groups = np.array_split(np.arange(n_ap), min(GROUPS, n_ap // 2))
-    size = np.array([grp.size for grp in groups], dtype=float)
-    tg = np.array([times[grp].mean() for grp in groups]) - tc
-    # the fine rate from the peak lag's AP series, stopped at the coarse rate, in groups
-    z = lags[il].astype(np.complex128) * np.exp(-2j * np.pi * nu0 * (times - tc))
-    ph = np.unwrap(np.angle([z[grp].sum() for grp in groups]))
-    rate = nu0 + float(np.polyfit(tg, ph, 1, w=np.sqrt(size))[0] / (2 * np.pi))
-    w = np.exp(-2j * np.pi * rate * (times - tc))
-    Wg = np.zeros((n_ap, len(groups)), dtype=V.dtype)
-    for j, grp in enumerate(groups):
-        Wg[grp, j] = w[grp] / grp.size
-    Vg = (Wg.T @ V).astype(np.complex128)  # (G, n): each group stopped at the fine rate and
-    Vm = (size @ Vg) / n_ap  # averaged (in V's precision); their mean, the mean over APs
-    tau_r = _lag_peak(Vm, fs)
-    taus = _lag_peak(Vg, fs)
-    sigma = float(np.std(taus, ddof=1) / math.sqrt(len(groups)))
-    return tau_r, rate, sigma, Vm
-
-
 def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: int = 1024,
                  clock_window_s: float | None = None, clock_order: int = 1,
                  scheduler: str | None = None, workers: int = 0,
@@ -563,7 +375,7 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
     if V.shape[0] < 4:
         raise RecordingError(f"{r1.meta_path}: {V.shape[0]} accumulation periods of {S} x {n} "
                              "samples overlap in both stations; accepted: at least 4")
-    tau_r, rate, sigma, Vm = _fringe_fit(V, lags, times, fs, S * n / fs)
+    tau_r, rate, sigma, Vm = fringe_fit(V, lags, times, fs, S * n / fs)
     n_ap = V.shape[0]
     var = (power / n_ap - np.abs(Vm) ** 2) / n_ap  # per bin, of the mean over APs
     centre = int(np.argmin(np.abs(times - times.mean())))

@@ -89,8 +89,8 @@ def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, coef, tol, outf, fix_idx, fi
     ``fix``.  The fit meets the anchors within ``tol / 2``; the other half goes to the
     recursion: where the row-phasor cross term stays below it
     (:func:`rings_payload.numerics.phasor.rows_error`)
-    :func:`~rings_payload.numerics.phasor.rows_mul` runs, else the exact quadratic chains.  (FMA contraction only, no reassociation: reproducible
-    on a machine.)"""
+    :func:`~rings_payload.numerics.phasor.rows_mul` runs, else the exact quadratic chains.
+    (FMA contraction only, no reassociation: reproducible on a machine.)"""
     col = np.empty((2, ROW))
     out = outf.view(np.complex128)
     for i in range(k0, k1):

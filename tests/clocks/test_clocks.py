@@ -17,7 +17,8 @@ from rings_payload.clocks.gnss import fit_clock, predicted_residual_s
 from rings_payload.clocks.powerlaw import ALPHAS, PowerLawGenerator, dominant_alpha, sigma_y
 from rings_payload.clocks.presets import PRESETS
 from rings_payload.clocks.stats import deviation, oadev, oadev_interval
-from rings_payload.correlator.pipeline import correlate, pps_comparisons
+from rings_payload.correlator.clockfit import pps_comparisons
+from rings_payload.correlator.pipeline import correlate
 from rings_payload.emulator.session import generate
 from rings_payload.emulator.truth import Truth
 from rings_payload.recording.reader import open_recording

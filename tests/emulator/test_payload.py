@@ -13,7 +13,8 @@ from scipy.stats import chi2
 from scipy.stats import f as f_dist
 
 from firmware_model.adc import AdcConfig, efficiency
-from rings_payload.correlator.pipeline import correlate, pps_comparisons
+from rings_payload.correlator.clockfit import pps_comparisons
+from rings_payload.correlator.pipeline import correlate
 from rings_payload.emulator.model import build
 from rings_payload.emulator.plan import plan_station
 from rings_payload.emulator.session import generate

@@ -1,0 +1,188 @@
+"""Commands on the emulator's side: ``scenario``, ``generate``, ``demo``, ``receive``,
+``vectors``."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import click
+
+from rings_payload import scenario as scenario_mod
+from rings_payload.cli.ground import correlate_to_files, format_summary
+from rings_payload.cli.group import load_scenario, main, progress
+
+
+# ----------------------------------------------------------------------------- scenario
+@main.group()
+def scenario():
+    """Print or check scenario files."""
+
+
+@scenario.command("default")
+def scenario_default():
+    """Print the embedded default scenario (the paper's case) as TOML."""
+    click.echo(scenario_mod.default_text(), nl=False)
+
+
+@scenario.command("check")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+def scenario_check(file):
+    """Validate FILE; print what it describes."""
+    sc = scenario_mod.load(file)
+    click.echo(f"{file}: ok")
+    click.echo(_describe(sc))
+
+
+def _describe(sc) -> str:
+    from rings_payload.signal.linkbudget import link_budget
+
+    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target.range_m,
+                     sc.receiver.channel_rate_hz, sc.tones[0].power_fraction)
+    snr = (f"{lb.snr_per_sample_db:.2f} dB per sample (override)" if lb.snr_override_db is not None
+           else f"{lb.snr_per_sample_db:.2f} dB per sample from the link budget")
+    tones = ", ".join(f"{t.name} {t.freq_hz / 1e9:.6f} GHz" for t in sc.tones)
+    sts = ", ".join(f"{s.id} at {s.longitude_deg:+.1f} deg" for s in sc.stations)
+    return (f"  session {sc.session.name}: {sc.duration_s:g} s from {sc.session.epoch_utc}, "
+            f"seed {sc.seed}\n  stations: {sts}\n  target: {sc.target.kind}\n"
+            f"  tones: {tones}\n  link: S = {lb.received_power_dbw:.2f} dBW, "
+            f"N_T = {lb.noise_power_dbw:.2f} dBW, {snr}\n"
+            f"  receiver: {sc.receiver.model}, {sc.receiver.channel_rate_hz:g} Hz, "
+            f"{sc.receiver.output_datatype}" + _describe_firmware(sc.receiver))
+
+
+def _describe_firmware(rx) -> str:
+    if rx.model != "firmware":
+        return ""
+    from rings_payload.scenario import firmware_config
+
+    cfg = firmware_config(rx)
+    adc = f"{cfg.adc.bits}-bit {cfg.adc.mode}"
+    return (f"; ADC {adc} at {rx.channel_rate_hz * cfg.decimation:g} Hz, CIC N={cfg.cic.order} "
+            f"R={cfg.cic.ratio}, FIR {cfg.fir.taps} taps /{cfg.fir.decimation}, NCO "
+            f"{cfg.nco.acc_bits}-bit (table {cfg.nco.lut_addr_bits}x{cfg.nco.lut_amp_bits} bits)")
+
+
+# ----------------------------------------------------------------------------- generate
+def _generate(sc, out, force, quiet):
+    from rings_payload.emulator.session import generate
+
+    n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
+    total = n * len(sc.stations) * len(sc.tones)
+    with progress(total, "emulating", quiet) as bar:
+        return generate(sc, out, force=force, progress=bar.update)
+
+
+@main.command()
+@click.argument("scenario_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="output directory (created if missing)")
+@click.option("--seed", type=int, default=None, help="override the scenario's seed")
+@click.option("--force", is_flag=True, help="overwrite existing outputs")
+@click.option("--quiet", is_flag=True, help="no progress bar")
+def generate(scenario_file, out, seed, force, quiet):
+    """Emulate the payload: write SigMF recordings, a collection and truth.h5 to OUT."""
+    sc = load_scenario(scenario_file, seed)
+    res = _generate(sc, out, force, quiet)
+    click.echo(f"wrote {len(res['recordings'])} recordings of {res['samples_per_recording']} "
+               f"samples, {res['collection']}, {res['truth']}")
+
+
+# ----------------------------------------------------------------------------- demo
+@main.command()
+@click.option("--out", default="demo-output", show_default=True,
+              type=click.Path(file_okay=False, path_type=Path))
+@click.option("--seed", type=int, default=None, help="override the default scenario's seed")
+@click.option("--force", is_flag=True, help="overwrite a previous demo's outputs")
+@click.option("--quiet", is_flag=True, help="no progress bar")
+def demo(out, seed, force, quiet):
+    """The whole chain on the embedded default scenario (the paper's case)."""
+    from rings_payload.signal.linkbudget import link_budget
+
+    sc = load_scenario(None, seed)
+    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target.range_m,
+                     sc.receiver.channel_rate_hz)
+    click.echo("RINGS demo: the paper's default scenario (rings scenario default)")
+    click.echo(f"  link budget (Friis, paper Table 1 inputs): S = {lb.received_power_dbw:.2f} dBW "
+               f"(paper prints -169.5), N_T = {lb.noise_power_dbw:.2f} dBW (paper -174), "
+               f"SNR = {lb.snr_db:.2f} dB (paper 4.5)")
+    n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
+    crlb = math.sqrt(1.0 / (n * 10 ** (lb.snr_per_sample_db / 10)))
+    click.echo(f"  expected differential phase CRLB (1/(N SNR))^1/2 = {crlb:.3e} rad "
+               f"for N = {n}")
+    res = _generate(sc, out, force, quiet)
+    click.echo(f"  wrote {len(res['recordings'])} SigMF recordings + {res['collection'].name} "
+               f"+ truth.h5 in {out}/")
+    _, summary = correlate_to_files([res["collection"]], res["truth"], Path(out) / "result.h5",
+                                    force)
+    click.echo(format_summary(summary))
+    click.echo(f"  wrote {Path(out) / 'result.h5'} and {Path(out) / 'result.png'}")
+
+
+# ----------------------------------------------------------------------------- firmware
+@main.command("receive")
+@click.argument("input_meta", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--config", "config", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="receiver configuration (TOML: [receiver] and [[channels]])")
+@click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path))
+@click.option("--station", default="SDR", show_default=True, help="station id to record")
+@click.option("--force", is_flag=True, help="overwrite existing outputs")
+@click.option("--quiet", is_flag=True, help="no progress bar")
+def receive_cmd(input_meta, config, out, station, force, quiet):
+    """Run the bit-exact receiver on an external SigMF recording taken at the ADC rate."""
+    from rings_payload.emulator.receive import receive
+
+    size = (Path(str(input_meta)[: -len(".sigmf-meta")] + ".sigmf-data").stat().st_size
+            if str(input_meta).endswith(".sigmf-meta") and
+            Path(str(input_meta)[: -len(".sigmf-meta")] + ".sigmf-data").exists() else 0)
+    with progress(max(1, size // 4), "receiving", quiet) as bar:
+        paths = receive(input_meta, config, out, station=station, force=force,
+                        progress=bar.update)
+    for p in paths:
+        click.echo(f"wrote {p}")
+
+
+@main.group()
+def vectors():
+    """Golden vectors of the bit-exact receiver (iq_vectors/)."""
+
+
+@vectors.command("list")
+@click.option("--json", "as_json", is_flag=True, help="print a JSON list")
+def vectors_list(as_json):
+    """The golden vectors and what each exercises."""
+    from rings_payload.tools.vectors import STAGES, VECTORS
+
+    rows = [{"name": v.name, "adc_bits": v.config.adc.bits, "adc_mode": v.config.adc.mode,
+             "adc_rate_hz": v.adc_rate_hz, "adc_samples": v.n_samples,
+             "decimation": v.config.decimation, "stages": list(STAGES),
+             "description": v.description} for v in VECTORS]
+    if as_json:
+        click.echo(json.dumps(rows, indent=1))
+        return
+    for r in rows:
+        click.echo(f"{r['name']:14s} {r['adc_bits']:2d}-bit {r['adc_mode']:8s} "
+                   f"{r['adc_rate_hz'] / 1e3:6.0f} kHz x {r['adc_samples']:6d}, "
+                   f"/{r['decimation']}: {r['description']}")
+
+
+@vectors.command("verify")
+@click.option("--dir", "vec_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="vector directory (default: the repository's iq_vectors/)")
+def vectors_verify(vec_dir):
+    """Regenerate every vector and compare bit for bit; exit 0 only if all match."""
+    from rings_payload.tools.vectors import DEFAULT_DIR, verify
+
+    rows = verify(vec_dir or DEFAULT_DIR)
+    for r in rows:
+        if r["ok"]:
+            click.echo(f"{r['name']}: OK (all stages bit-exact)")
+        else:
+            click.echo(f"{r['name']}: MISMATCH at stage {r['stage']}, sample {r['sample']}: "
+                       f"{r['detail']}")
+    if not all(r["ok"] for r in rows):
+        sys.exit(1)
+
+

@@ -1,0 +1,161 @@
+"""Commands on the ground's side: ``correlate`` and ``export``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from rings_payload.cli.group import main, progress
+from rings_payload.errors import OutputExistsError
+
+
+# ----------------------------------------------------------------------------- correlate
+def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True):
+    from rings_payload.correlator.pipeline import correlate, work_samples
+    from rings_payload.correlator.products import jsonable, plot_residuals, write_product
+    from rings_payload.emulator.truth import Truth
+
+    out = Path(out)
+    png = out.with_suffix(".png")
+    for p in [out] + ([png] if plot else []):
+        if p.exists() and not force:
+            raise OutputExistsError(f"{p}: already exists; pass --force to overwrite it")
+    tr = Truth.load(truth) if truth is not None else None
+    quiet = quiet or not sys.stderr.isatty()
+    with progress(1 if quiet else work_samples(inputs), "correlating", quiet) as bar:
+        res = correlate(inputs, progress=bar.update)
+    summary = jsonable(res.summary(tr))
+    write_product(out, res, summary, force=force)
+    if plot:
+        plot_residuals(png, res, force=force)
+    return res, summary
+
+
+def format_summary(s: dict) -> str:
+    lines = [
+        f"session {s['session']}: stations {s['stations'][0]} -> {s['stations'][1]}, "
+        f"baseline {s['baseline_m'] / 1e3:.3f} km",
+        f"  differential delay  {s['delay_s']:.15f} s  +/- {s['delay_sigma_s']:.3e} s (group)",
+        f"  angle theta         {s['theta_rad']:.12f} rad ({s['theta_deg']:.9f} deg) "
+        f"+/- {s['theta_sigma_rad']:.3e} rad",
+        f"  tone phase sigma    {s['tone_phase_sigma_rad']:.3e} rad (CRLB "
+        f"{s['tone_phase_crlb_rad']:.3e} rad)",
+        "  ambiguity ladder    " + ", ".join(
+            f"{st['spacing_hz'] / 1e3:g} kHz ({st['margin_sigmas']:.3g} sigma, "
+            f"{'safe' if st['safe'] else 'AT RISK'})" for st in s["ambiguity_ladder"]),
+    ]
+    ce = s.get("clock_estimate") or []
+    if any(c["comparisons"] for c in ce):
+        lines.append("  clocks              " + ", ".join(
+            f"{c['station']}: x_hat {c['x_hat_s']:+.3e} s from {c['comparisons']} 1PPS "
+            f"comparisons ({c['window_s']:.0f} s)" for c in ce))
+        lines.append(f"                      predicted clock term {s['clock_sigma_s']:.3e} s "
+                     f"(total sigma {s['delay_sigma_total_s']:.3e} s)")
+    if s.get("phase_delay_s") is not None:
+        lines.append(f"  phase delay         {s['phase_delay_s']:.15f} s +/- "
+                     f"{s['phase_delay_sigma_s']:.3e} s (carrier cycle resolved)")
+    if "delay_true_s" in s:
+        lines.append(f"  vs truth: delay error {s['delay_error_s']:+.3e} s "
+                     f"({s['delay_error_s'] / s['delay_sigma_s']:+.2f} sigma), theta error "
+                     f"{s['theta_error_rad']:+.3e} rad")
+        if "clock_differential_residual_s" in s:
+            lines.append(f"            differential residual clock error "
+                         f"{s['clock_differential_residual_s']:+.3e} s")
+    return "\n".join(lines)
+
+
+@main.command("correlate")
+@click.argument("inputs", nargs=-1, required=True,
+                type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--truth", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="truth.h5 from `rings generate`, to report errors")
+@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="result HDF5 (a PNG of the residual phases is written beside it)")
+@click.option("--json", "as_json", is_flag=True, help="print one JSON object")
+@click.option("--force", is_flag=True, help="overwrite existing outputs")
+@click.option("--mode", type=click.Choice(["tones", "fx"]), default="tones", show_default=True,
+              help="tones: tone phases and the ambiguity ladder; fx: DiFX-style FX "
+                   "correlation of one wideband channel (visibilities to --out)")
+@click.option("--tone", default=None, help="fx: the channel to correlate (default: the first)")
+@click.option("--ap-s", type=click.FloatRange(1e-4, 60.0), default=0.05, show_default=True,
+              help="fx: accumulation period")
+@click.option("--fft-len", type=click.Choice([str(1 << k) for k in range(4, 17)]),
+              default="1024", show_default=True,
+              help="fx: FFT length = spectral channels per visibility")
+@click.option("--scheduler", default=None,
+              help="fx: dask scheduler address for the accumulation periods")
+@click.option("--workers", type=click.IntRange(0, 256), default=0, show_default=True,
+              help="fx: local Dask workers (0: serial)")
+@click.option("--quiet", is_flag=True, help="no progress bar")
+def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len, scheduler,
+                  workers, quiet):
+    """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle."""
+    if mode == "fx":
+        from rings_payload.correlator.fx import fx_correlate, work_samples
+        from rings_payload.correlator.products import jsonable
+        from rings_payload.emulator.truth import Truth
+        from rings_payload.util.atomic import refuse_existing
+
+        png = Path(out).with_suffix(".png")
+        refuse_existing([out, png], force)
+        quiet = quiet or as_json or not sys.stderr.isatty()
+        total = 1 if quiet else work_samples(list(inputs), tone, ap_s, int(fft_len))
+        with progress(total, "FX correlating", quiet) as bar:
+            res = fx_correlate(list(inputs), tone=tone, ap_s=ap_s, fft_len=int(fft_len),
+                               scheduler=scheduler, workers=workers, progress=bar.update)
+        summary = res.summary(Truth.load(truth) if truth else None)
+        res.write(out, force)
+        res.plot(png, force)
+        if as_json:
+            click.echo(json.dumps(jsonable(summary)))
+        else:
+            err = (f", error vs truth {summary['delay_error_s']:+.3e} s"
+                   if "delay_error_s" in summary else "")
+            click.echo(f"FX {summary['tone']}: delay {summary['delay_s']:.15f} s +/- "
+                       f"{summary['delay_sigma_s']:.3e} s (residual "
+                       f"{summary['residual_delay_s']:+.3e} s, rate "
+                       f"{summary['residual_rate_hz']:+.4f} Hz, {summary['n_ap']} APs of "
+                       f"{summary['ap_s'] * 1e3:.2f} ms, fringe SNR {summary['fringe_snr']:.1f})"
+                       f"{err}")
+            click.echo(f"wrote {out} (visibilities) and {png}")
+        return
+    _, summary = correlate_to_files(list(inputs), truth, out, force, quiet=quiet or as_json)
+    if as_json:
+        click.echo(json.dumps(summary))
+    else:
+        click.echo(format_summary(summary))
+        click.echo(f"wrote {out} and {Path(out).with_suffix('.png')}")
+
+
+# ----------------------------------------------------------------------------- export
+@main.group()
+def export():
+    """Export recordings to other formats."""
+
+
+@export.command("vdif")
+@click.argument("inputs", nargs=-1, required=True,
+                type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", required=True, type=click.Path(path_type=Path),
+              help="VDIF file to write (one thread per recording)")
+@click.option("--bits", type=int, default=8, show_default=True,
+              help="bits per sample component: 8, 4 or 2")
+@click.option("--force", is_flag=True, help="overwrite an existing output")
+def export_vdif_cmd(inputs, out, bits, force):
+    """Write one station's .sigmf-meta recordings (or a .sigmf-collection) as VDIF."""
+    from rings_payload.recording.vdif import export_vdif
+
+    s = export_vdif(list(inputs), out, bits=bits, force=force)
+    click.echo(f"wrote {s['path']}: {s['frames']} frames ({s['invalid_frames']} invalid), "
+               f"station {s['station']}, threads {s['threads']}, {s['bits']}-bit complex, "
+               f"{s['samples_per_frame']} samples/frame, {s['frames_per_second']} frames/s")
+    click.echo("  conversion: " + ", ".join(
+        f"thread {c['thread_id']} {c['datatype']} "
+        + (f">> {c['shift']}" if c["shift"] is not None else
+           f"threshold {c['threshold']:g}" if c["scale"] is None else f"x {c['scale']:.6g}")
+        for c in s["conversion"]))
+
+
