@@ -35,12 +35,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
 from scipy import special
 
 from firmware_model.formats import QFormat
+from firmware_model.params import check, param
 
 VLBI2_THRESHOLD_SIGMA = 0.9816  # TMS 2017 Table 8.1, optimum 2-bit (four-level) quantiser
 VLBI2_OUTER_LEVEL = 3.336  # same table: optimum outer level in units of the inner one
@@ -51,18 +53,23 @@ MODES = ("uniform", "vlbi2")
 
 @dataclass(frozen=True)
 class AdcConfig:
-    bits: int = 8
-    encoding: str = "twos"
-    mode: str = "uniform"
-    rms_fraction: float = 0.25  # RMS per component / full scale set by the AGC (uniform mode)
+    """The ADC and its decoder (parameters declared with :func:`~firmware_model.params.param`)."""
+
+    STAGE: ClassVar[str] = "adc"
+
+    bits: int = param(8, lo=1, hi=16, unit="bits per component", key="adc_bits",
+                      doc="ADC bits per component")
+    encoding: str = param("twos", choices=ENCODINGS, unit="code word", key="adc_encoding",
+                          doc="ADC output word, two's complement or offset binary")
+    mode: str = param("uniform", choices=MODES, key="adc_mode",
+                      doc="uniform mid-rise quantiser, or the optimal 2-bit VLBI one")
+    rms_fraction: float = param(
+        0.25, lo=0.0, hi=1.0, lo_open=True, unit="fraction of full scale",
+        key="adc_rms_fraction",
+        doc="input AGC, RMS per component as a fraction of ADC full scale")
 
     def __post_init__(self):
-        if not 1 <= self.bits <= 16:
-            raise ValueError(f"adc bits = {self.bits}; accepted: 1 to 16")
-        if self.encoding not in ENCODINGS:
-            raise ValueError(f"adc encoding = {self.encoding!r}; accepted: {', '.join(ENCODINGS)}")
-        if self.mode not in MODES:
-            raise ValueError(f"adc mode = {self.mode!r}; accepted: {', '.join(MODES)}")
+        check(self)
         if self.mode == "vlbi2" and self.bits != 2:
             raise ValueError(f"adc mode 'vlbi2' needs bits = 2, not {self.bits}")
 

@@ -19,26 +19,29 @@ from the first sample the filter sees), so its impulse response spans input samp
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
 
 from firmware_model.formats import ceil_log2, rhaz, saturate, wrap
+from firmware_model.params import check, param
 
 
 @dataclass(frozen=True)
 class CicConfig:
-    order: int = 4
-    ratio: int = 64
-    delay: int = 1
+    """The CIC decimator (parameters declared with :func:`~firmware_model.params.param`)."""
+
+    STAGE: ClassVar[str] = "cic"
+
+    order: int = param(4, lo=1, hi=8, unit="stages (N)", key="cic_order", doc="CIC order N")
+    ratio: int = param(64, lo=1, hi=65536, unit="input samples per output (R)",
+                       key="cic_ratio", doc="CIC decimation R")
+    delay: int = param(1, lo=1, hi=2, unit="output samples (M)", key="cic_delay",
+                       doc="CIC differential delay M")
 
     def __post_init__(self):
-        if not 1 <= self.order <= 8:
-            raise ValueError(f"cic order = {self.order}; accepted: 1 to 8")
-        if not 1 <= self.ratio <= 65536:
-            raise ValueError(f"cic ratio = {self.ratio}; accepted: 1 to 65536")
-        if self.delay not in (1, 2):
-            raise ValueError(f"cic delay = {self.delay}; accepted: 1, 2")
+        check(self)
 
     @property
     def growth_bits(self) -> int:

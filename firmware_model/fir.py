@@ -21,6 +21,7 @@ exceeds 1 near the passband edge), saturated symmetrically (counted).  Group del
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -28,25 +29,30 @@ from scipy import signal
 
 from firmware_model.cic import CicConfig
 from firmware_model.formats import QFormat, rhaz, saturate
+from firmware_model.params import check, param
 
 
 @dataclass(frozen=True)
 class FirConfig:
-    taps: int = 63
-    decimation: int = 2
-    coef_bits: int = 16
-    pass_fraction: float = 0.8
-    stop_weight: float = 100.0
+    """The compensation FIR and its design (parameters declared with
+    :func:`~firmware_model.params.param`)."""
+
+    STAGE: ClassVar[str] = "fir"
+
+    taps: int = param(63, lo=3, hi=1023, odd=True, unit="taps (L)", key="fir_taps",
+                      doc="compensation FIR length (odd)")
+    decimation: int = param(2, lo=1, hi=16, unit="input samples per output (D_f)",
+                            key="fir_decimation", doc="FIR decimation")
+    coef_bits: int = param(16, lo=8, hi=24, unit="bits (C), word Q1.(C-1)",
+                           key="fir_coef_bits", doc="FIR coefficient width")
+    pass_fraction: float = param(0.8, lo=0.05, hi=0.95, unit="fraction of output Nyquist",
+                                 key="fir_pass_fraction",
+                                 doc="FIR passband edge as a fraction of the output Nyquist")
+    stop_weight: float = param(100.0, lo=0.0, lo_open=True, unit="relative to passband",
+                               doc="design only: least-squares weight of the stopband")
 
     def __post_init__(self):
-        if self.taps < 3 or self.taps % 2 == 0 or self.taps > 1023:
-            raise ValueError(f"fir taps = {self.taps}; accepted: odd, 3 to 1023")
-        if not 1 <= self.decimation <= 16:
-            raise ValueError(f"fir decimation = {self.decimation}; accepted: 1 to 16")
-        if not 8 <= self.coef_bits <= 24:
-            raise ValueError(f"fir coef_bits = {self.coef_bits}; accepted: 8 to 24")
-        if not 0.05 <= self.pass_fraction <= 0.95:
-            raise ValueError(f"fir pass_fraction = {self.pass_fraction}; accepted: 0.05 to 0.95")
+        check(self)
 
     @property
     def coef_format(self) -> QFormat:

@@ -31,29 +31,35 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
 
 from firmware_model.formats import QFormat, wrap
+from firmware_model.params import check, param
 
 
 @dataclass(frozen=True)
 class NcoConfig:
-    acc_bits: int = 48
-    lut_addr_bits: int = 12
-    lut_amp_bits: int = 14
-    update_samples: int = 256
+    """The NCO (parameters declared with :func:`~firmware_model.params.param`)."""
+
+    STAGE: ClassVar[str] = "nco"
+
+    acc_bits: int = param(48, lo=16, hi=62, unit="bits (W), unsigned", key="nco_acc_bits",
+                          doc="NCO phase accumulator width")
+    lut_addr_bits: int = param(12, lo=2, hi=20, unit="bits (P), at most W",
+                               key="nco_lut_addr_bits", doc="NCO table address bits")
+    lut_amp_bits: int = param(14, lo=2, hi=18, unit="bits (A), word Q1.(A-1)",
+                              key="nco_lut_amp_bits", doc="NCO table amplitude bits")
+    update_samples: int = param(256, lo=1, hi=2**24, unit="ADC samples (U)",
+                                key="nco_update_samples", doc="ADC samples between FTW updates")
 
     def __post_init__(self):
-        if not 16 <= self.acc_bits <= 62:
-            raise ValueError(f"nco acc_bits = {self.acc_bits}; accepted: 16 to 62")
-        if not 2 <= self.lut_addr_bits <= min(20, self.acc_bits):
-            raise ValueError(f"nco lut_addr_bits = {self.lut_addr_bits}; accepted: 2 to 20")
-        if not 2 <= self.lut_amp_bits <= 18:
-            raise ValueError(f"nco lut_amp_bits = {self.lut_amp_bits}; accepted: 2 to 18")
-        if self.update_samples < 1:
-            raise ValueError(f"nco update_samples = {self.update_samples}; accepted: >= 1")
+        check(self)
+        if self.lut_addr_bits > self.acc_bits:
+            raise ValueError(f"nco lut_addr_bits = {self.lut_addr_bits}; accepted: at most "
+                             f"acc_bits = {self.acc_bits}")
 
     @property
     def amp_format(self) -> QFormat:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -35,26 +36,40 @@ from firmware_model.cic import Cic, CicConfig, comb
 from firmware_model.fir import Fir, FirConfig, design
 from firmware_model.formats import ceil_log2, wrap
 from firmware_model.nco import Nco, NcoConfig, NcoSchedule, nco_start, next_update
-from firmware_model.requant import GAIN_FRAC_BITS, gain_word, requantise_int
+from firmware_model.params import check, param
+from firmware_model.requant import GAIN_FRAC_BITS, OUTPUT_WIDTHS, gain_word, requantise_int
 from firmware_model.timestamp import TimestampConfig
 
-OUTPUT_BITS = {"ci16_le": 16, "ci8": 8}
+OUTPUT_BITS = {"ci16_le": 16, "ci8": 8}  #: recorded SigMF datatype -> requantiser width
 
 
 @dataclass(frozen=True)
 class FirmwareConfig:
+    """The whole receiver: the stage configurations and the requantiser's parameters
+    (declared with :func:`~firmware_model.params.param`; the table of all of them is
+    :func:`firmware_model.params.parameter_table`)."""
+
+    STAGE: ClassVar[str] = "output"
+
     adc: AdcConfig = field(default_factory=AdcConfig)
     nco: NcoConfig = field(default_factory=NcoConfig)
     cic: CicConfig = field(default_factory=CicConfig)
     fir: FirConfig = field(default_factory=FirConfig)
-    output_bits: int = 16
-    output_rms_fraction: float = 0.25
+    output_bits: int = param(16, choices=OUTPUT_WIDTHS, unit="bits per component",
+                             key="output_datatype", key_map=OUTPUT_BITS,
+                             doc="requantiser output width (recorded samples)")
+    output_rms_fraction: float = param(
+        0.25, lo=0.0, hi=1.0, lo_open=True, unit="fraction of full scale",
+        key="agc_rms_fraction",
+        scenario_doc="output AGC: recorded RMS per component as a fraction of full scale",
+        doc="output AGC target: RMS per component as a fraction of the requantiser's full "
+            "scale")
     timestamp: TimestampConfig = field(default_factory=TimestampConfig)
-    settle_outputs: int = 1024  # channel samples the output AGC measures before the scan
+    settle_outputs: int = param(1024, lo=1, hi=2**24, unit="channel samples",
+                                doc="channel samples the output AGC measures before the scan")
 
     def __post_init__(self):
-        if self.output_bits not in (8, 16):
-            raise ValueError(f"output bits = {self.output_bits}; accepted: 8, 16")
+        check(self)
         w = self.widths()
         if w["mixer"] > 32:
             raise ValueError(f"mixer output would be {w['mixer']} bits (ADC levels "

@@ -48,6 +48,7 @@ def requantise(x: np.ndarray, scale: float, bits: int) -> tuple[np.ndarray, int]
 
 
 GAIN_FRAC_BITS = 16  # the requantiser's gain word is unsigned Q(g).16
+OUTPUT_WIDTHS = (8, 16)  # the recorded widths the requantiser produces (ci8, ci16_le)
 
 
 @njit(cache=True)

@@ -20,20 +20,30 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+
+from firmware_model.params import check, param
 
 COUNTER_BITS = 64
 
 
 @dataclass(frozen=True)
 class TimestampConfig:
-    frac_bits: int = 16
-    counter_at_t0: int = 0  # counter value at station time T0 (free-running since power-on)
+    """The timestamp unit (parameters declared with :func:`~firmware_model.params.param`)."""
+
+    STAGE: ClassVar[str] = "timestamp"
+
+    frac_bits: int = param(16, lo=0, hi=32, unit="bits (F), latch Q64.F",
+                           key="timestamp_frac_bits",
+                           doc="TDC fraction bits of the 1PPS latch (0: bare sample counter)")
+    counter_at_t0: int = param(0, lo=0, hi=2**COUNTER_BITS - 1, unit="ADC clock cycles",
+                               doc="counter value at station time T0 (free-running since "
+                                   "power-on)")
 
     def __post_init__(self):
-        if not 0 <= self.frac_bits <= 32:
-            raise ValueError(f"timestamp frac_bits = {self.frac_bits}; accepted: 0 to 32")
+        check(self)
 
     def quantisation_rms_s(self, adc_rate_hz: float) -> float:
         return 2.0 ** -self.frac_bits / adc_rate_hz / math.sqrt(12.0)

@@ -5,6 +5,11 @@ range or choices, and its meaning.  The validator (:func:`check_table`), the typ
 (:mod:`.sections`), ``rings scenario check`` and the generated reference (docs/scenario.md)
 all read this one table.  Sections whose name ends in ``[]`` are TOML arrays of tables.
 Every value is SI, with its unit in the key.
+
+The ``[receiver]`` keys that set a firmware parameter are not declared here: they are made
+(:func:`firmware_fields`) from the parameter's declaration in ``firmware_model``
+(:mod:`firmware_model.params`), so the scenario accepts exactly what the firmware's
+configuration accepts.
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from firmware_model.params import Param, walk
+from firmware_model.receiver import FirmwareConfig
 from rings_payload.clocks.gnss import GNSS_CLASSES
 from rings_payload.clocks.presets import PRESETS as CLOCK_PRESETS
 from rings_payload.errors import ScenarioError
@@ -48,6 +55,27 @@ class Field:
 
 
 REQUIRED = object()  #: the default of a key that must be given
+
+_KINDS = {int: "int", float: "float", str: "str"}
+
+
+def firmware_field(p: Param) -> Field:
+    """The scenario field of a firmware parameter: its key, type, default, legal range or
+    choices, and meaning (``"firmware: "`` + its doc unless it declares a
+    ``scenario_doc``)."""
+    return Field(p.key, "choice" if p.choices else _KINDS[p.kind], p.default, p.lo, p.hi,
+                 p.choices, p.scenario_doc or f"firmware: {p.doc}", p.lo_open)
+
+
+#: scenario key -> the firmware parameter it sets (the keys whose value is the parameter's)
+FIRMWARE_PARAMS: dict[str, Param] = {
+    p.key: p for _, p in walk(FirmwareConfig) if p.key is not None and p.key_map is None}
+
+
+def firmware_fields(*keys: str) -> tuple[Field, ...]:
+    """The scenario fields of the firmware parameters set by ``keys``, in that order."""
+    return tuple(firmware_field(FIRMWARE_PARAMS[k]) for k in keys)
+
 
 #: The field table.  Sections whose name ends in ``[]`` are TOML arrays of tables.
 FIELDS: dict[str, tuple[Field, ...]] = {
@@ -122,36 +150,18 @@ FIELDS: dict[str, tuple[Field, ...]] = {
               doc="interval of the NCO's predict polynomials"),
         Field("output_datatype", "choice", "ci16_le", choices=("ci16_le", "ci8", "cf32_le"),
               doc="SigMF datatype of the recordings (cf32_le: fast model only)"),
-        Field("agc_rms_fraction", "float", 0.25, 0.0, 1.0, lo_open=True,
-              doc="output AGC: recorded RMS per component as a fraction of full scale"),
+        *firmware_fields("agc_rms_fraction"),
         Field("block_samples", "int", 4096, 16, 2**24,
               doc="output samples per processing block"),
-        Field("adc_bits", "int", 8, 1, 16, doc="firmware: ADC bits per component"),
-        Field("adc_mode", "choice", "uniform", choices=("uniform", "vlbi2"),
-              doc="firmware: uniform mid-rise quantiser, or the optimal 2-bit VLBI one"),
-        Field("adc_encoding", "choice", "twos", choices=("twos", "offset"),
-              doc="firmware: ADC output word, two's complement or offset binary"),
-        Field("adc_rms_fraction", "float", 0.25, 0.0, 1.0, lo_open=True,
-              doc="firmware: input AGC, RMS per component as a fraction of ADC full scale"),
+        *firmware_fields("adc_bits", "adc_mode", "adc_encoding", "adc_rms_fraction"),
         Field("lo_freq_hz", "float", 0.0, 0.0, 1e12,
               doc="firmware: first LO frequency; 0: tuned to the tones' predicted centre"),
         Field("lo_step_hz", "float", 1000.0, 1e-3, 1e9,
               doc="firmware: synthesiser step the automatic LO tuning rounds to"),
-        Field("nco_acc_bits", "int", 48, 16, 62, doc="firmware: NCO phase accumulator width"),
-        Field("nco_lut_addr_bits", "int", 12, 2, 20, doc="firmware: NCO table address bits"),
-        Field("nco_lut_amp_bits", "int", 14, 2, 18, doc="firmware: NCO table amplitude bits"),
-        Field("nco_update_samples", "int", 256, 1, 2**24,
-              doc="firmware: ADC samples between FTW updates"),
-        Field("cic_order", "int", 4, 1, 8, doc="firmware: CIC order N"),
-        Field("cic_ratio", "int", 64, 1, 65536, doc="firmware: CIC decimation R"),
-        Field("cic_delay", "int", 1, 1, 2, doc="firmware: CIC differential delay M"),
-        Field("fir_taps", "int", 63, 3, 1023, doc="firmware: compensation FIR length (odd)"),
-        Field("fir_decimation", "int", 2, 1, 16, doc="firmware: FIR decimation"),
-        Field("fir_coef_bits", "int", 16, 8, 24, doc="firmware: FIR coefficient width"),
-        Field("fir_pass_fraction", "float", 0.8, 0.05, 0.95,
-              doc="firmware: FIR passband edge as a fraction of the output Nyquist"),
-        Field("timestamp_frac_bits", "int", 16, 0, 32,
-              doc="firmware: TDC fraction bits of the 1PPS latch (0: bare sample counter)"),
+        *firmware_fields("nco_acc_bits", "nco_lut_addr_bits", "nco_lut_amp_bits",
+                         "nco_update_samples", "cic_order", "cic_ratio", "cic_delay",
+                         "fir_taps", "fir_decimation", "fir_coef_bits", "fir_pass_fraction",
+                         "timestamp_frac_bits"),
         Field("frame_samples", "int", 250, 1, 2**20,
               doc="firmware: samples per frame (must divide the channel rate)"),
         Field("buffer_bytes", "int", 64 * 2**20, 1024, 2**40, doc="firmware: onboard buffer"),

@@ -3,29 +3,31 @@
 
 from __future__ import annotations
 
-from firmware_model.adc import AdcConfig
-from firmware_model.cic import CicConfig
-from firmware_model.fir import FirConfig
-from firmware_model.nco import NcoConfig
-from firmware_model.receiver import OUTPUT_BITS, FirmwareConfig
-from firmware_model.timestamp import TimestampConfig
+from firmware_model.params import configure
+from firmware_model.receiver import FirmwareConfig
 from rings_payload.errors import ScenarioError
 from rings_payload.scenario.sections import Receiver
 
 
 def firmware_config(rx: Receiver) -> FirmwareConfig:
-    """The firmware configuration a scenario's ``[receiver]`` section describes."""
-    return FirmwareConfig(
-        adc=AdcConfig(rx.adc_bits, rx.adc_encoding, rx.adc_mode, rx.adc_rms_fraction),
-        nco=NcoConfig(rx.nco_acc_bits, rx.nco_lut_addr_bits, rx.nco_lut_amp_bits,
-                      rx.nco_update_samples),
-        cic=CicConfig(rx.cic_order, rx.cic_ratio, rx.cic_delay),
-        fir=FirConfig(rx.fir_taps, rx.fir_decimation, rx.fir_coef_bits,
-                      rx.fir_pass_fraction),
-        output_bits=OUTPUT_BITS.get(rx.output_datatype, 16),
-        output_rms_fraction=rx.agc_rms_fraction,
-        timestamp=TimestampConfig(rx.timestamp_frac_bits),
-    )
+    """The firmware configuration a scenario's ``[receiver]`` section describes.
+
+    Every firmware parameter declared with a scenario key
+    (:func:`firmware_model.params.param`) takes that key's value (``output_datatype``
+    through ``firmware_model.receiver.OUTPUT_BITS``: ``cf32_le``, the fast model's, leaves
+    the default 16 bits); the parameters without a key keep their defaults.
+
+    Parameters
+    ----------
+    rx : Receiver
+        A checked ``[receiver]`` section.
+
+    Returns
+    -------
+    FirmwareConfig
+        The configuration (its own checks run on construction and raise ``ValueError``).
+    """
+    return configure(FirmwareConfig, lambda key: getattr(rx, key))
 
 
 def check_firmware(rx: dict, source: str) -> None:
