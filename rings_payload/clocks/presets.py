@@ -46,13 +46,13 @@ PRESETS: dict[str, ClockPreset] = {p.name: p for p in (
         "space-rafs",
         "space Rubidium atomic frequency standard (Galileo RAFS class): 5e-12 tau^-1/2, "
         "flicker floor 5e-14",
-        "Rochat et al. 1999 (Galileo RAFS goals: < 5e-13 at 100 s, floor <= 5e-14), via "
-        "shared/PRIMER.md sec. 4", {0: _wfm(5e-12), -1: _floor(5e-14)}),
+        "Rochat et al. 1999 (Galileo RAFS goals: < 5e-13 at 100 s, floor <= 5e-14)",
+        {0: _wfm(5e-12), -1: _floor(5e-14)}),
     ClockPreset(
         "space-phm",
         "space passive hydrogen maser (Galileo PHM): 1e-12 tau^-1/2, flicker floor 7e-15",
         "Mattioni et al., PTTI 2002; Berthoud et al. 2003 (PHM: 1e-12 tau^-1/2 for 1-1e4 s, "
-        "floor ~7e-15), via shared/PRIMER.md sec. 4", {0: _wfm(1e-12), -1: _floor(7e-15)}),
+        "floor ~7e-15)", {0: _wfm(1e-12), -1: _floor(7e-15)}),
     ClockPreset(
         "ground-hmaser",
         "ground active hydrogen maser (VLBI station reference): 1e-13 tau^-1/2, floor 1e-15",
@@ -63,7 +63,7 @@ PRESETS: dict[str, ClockPreset] = {p.name: p for p in (
         "textbook-rb",
         "textbook Rubidium: h0 = 2e-22, h-1 = 4.5e-26, h-2 = 1e-30",
         "Brown & Hwang, Introduction to Random Signals and Applied Kalman Filtering, clock "
-        "table (as quoted in shared/PRIMER.md sec. 4)", {0: 2e-22, -1: 4.5e-26, -2: 1e-30}),
+        "table", {0: 2e-22, -1: 4.5e-26, -2: 1e-30}),
     ClockPreset(
         "textbook-cs",
         "textbook Cesium beam: h0 = 2e-22, h-1 = 5e-27, h-2 = 1.5e-33",

@@ -118,9 +118,9 @@ def write_report(out_dir: Path, force: bool = False, quick: bool = False) -> Pat
            "The paper's Rb (sigma_y = 1e-12 as a flicker floor), plain GNSS 1PPS (3 ns), "
            "120 s sessions:", "", clock_study.claims_markdown(cs["claims"]),
            "![residual](clock/residual_vs_window.png)", "",
-           "## Not yet here", "",
-           "The error-budget table (Table 2) measured term by term through the chain is the "
-           "budget issue's work (`rings budget`).", ""]
+           "## The error budget (Table 2)", "",
+           "Measured term by term through the chain by `rings budget` (docs/budget.md), "
+           "not in this report.", ""]
     path = out_dir / "report.md"
     with atomic_path(path, force) as tmp:
         tmp.write_text("\n".join(md), encoding="utf-8")
