@@ -228,6 +228,64 @@ class BitLayout:
             words[..., f.word] |= a << np.uint64(f.first_bit)
         return words.astype("<u4")
 
+    def pack_one(self, values: Mapping[str, int]) -> bytes:
+        """One header, as :meth:`pack` makes it, in plain integers (no numpy: a frame at a
+        time is the framer's case, where array set-up would cost more than the packing).
+
+        Parameters
+        ----------
+        values : mapping
+            Field name -> int (or bool); fields not given take their table default.
+
+        Returns
+        -------
+        bytes
+            ``n_bytes`` bytes: the words, little-endian; equal to
+            ``pack(values).tobytes()``.
+
+        Raises
+        ------
+        BitFieldError
+            As :meth:`checked`.
+        """
+        words = [0] * self.n_words
+        for f in self.fields:
+            v = values.get(f.name, f.info.default)
+            if isinstance(v, bool):
+                v = int(v)
+            if not isinstance(v, int | np.integer) or not 0 <= v <= f.max_value:
+                self.checked(f.name, v)  # raises the one-line error
+            words[f.word] |= int(v) << f.first_bit
+        for name in values:
+            if name not in self._by_name:
+                self.checked(name, values[name])  # unknown field: raises
+        return b"".join(w.to_bytes(4, "little") for w in words)
+
+    def unpack_one(self, buf: bytes) -> dict[str, int]:
+        """One header from its first ``n_bytes`` bytes, as :meth:`unpack` gives it, in plain
+        integers.
+
+        Parameters
+        ----------
+        buf : bytes
+            At least ``n_bytes`` bytes.
+
+        Returns
+        -------
+        dict
+            Field name -> int, in table order.
+
+        Raises
+        ------
+        BitFieldError
+            When ``buf`` is shorter than a header.
+        """
+        if len(buf) < self.n_bytes:
+            raise BitFieldError(f"{self.format_name} header of {len(buf)} bytes; accepted: "
+                                f"{self.n_bytes} bytes")
+        words = [int.from_bytes(buf[4 * i: 4 * i + 4], "little") for i in range(self.n_words)]
+        return {f.name: (words[f.word] >> f.first_bit) & f.max_value for f in self.fields}
+
     def unpack(self, words) -> dict[str, np.ndarray]:
         """The inverse of :meth:`pack`: every field of the table from header words.
 

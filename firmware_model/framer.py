@@ -72,7 +72,7 @@ def pack_header(fields: dict) -> bytes:
     -----
     Bit 0 is the least significant bit of a little-endian 32-bit word (as in VDIF).
     """
-    return FRAME_HEADER.pack(fields).tobytes()
+    return FRAME_HEADER.pack_one(fields)
 
 
 def unpack_header(buf: bytes) -> dict:
@@ -95,8 +95,7 @@ def unpack_header(buf: bytes) -> dict:
     """
     if len(buf) < HEADER_BYTES:
         raise FrameError(f"{len(buf)} bytes: shorter than a {HEADER_BYTES}-byte frame header")
-    words = np.frombuffer(buf, dtype="<u4", count=HEADER_WORDS)
-    return {name: int(v) for name, v in FRAME_HEADER.unpack(words).items()}
+    return FRAME_HEADER.unpack_one(buf)
 
 
 @dataclass

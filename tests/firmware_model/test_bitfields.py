@@ -132,6 +132,32 @@ def test_missing_fields_take_their_default():
 
 
 @pytest.mark.parametrize("key", LAYOUTS)
+def test_one_header_paths_equal_the_array_paths(key):
+    """``pack_one``/``unpack_one`` (plain integers, the framer's per-frame path) give the
+    bytes and fields of ``pack``/``unpack``, and refuse what they refuse."""
+    layout = LAYOUTS[key]
+
+    @settings(max_examples=200, deadline=None, database=None)
+    @given(header_values(layout))
+    def check(values):
+        raw = layout.pack_one(values)
+        assert raw == layout.pack(values).tobytes()
+        assert layout.unpack_one(raw) == values
+        assert layout.unpack_one(raw + b"tail") == values
+
+    check()
+    assert layout.pack_one({}) == layout.pack({}).tobytes()
+    f = layout.fields[0]
+    for bad in (f.max_value + 1, -1, 1.5):
+        with pytest.raises(BitFieldError, match=rf"{f.name} = "):
+            layout.pack_one({f.name: bad})
+    with pytest.raises(BitFieldError, match="unknown"):
+        layout.pack_one({"no_such_field": 1})
+    with pytest.raises(BitFieldError, match=f"accepted: {layout.n_bytes} bytes"):
+        layout.unpack_one(b"\0" * (layout.n_bytes - 1))
+
+
+@pytest.mark.parametrize("key", LAYOUTS)
 def test_out_of_range_raises_one_line_naming_field_value_range(key):
     layout = LAYOUTS[key]
     for f in layout.fields:
