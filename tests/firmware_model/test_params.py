@@ -187,3 +187,35 @@ def test_param_refuses_a_declaration_without_legal_values_or_with_a_bad_default(
         P.param(1, doc="x")
     with pytest.raises(ValueError, match="default"):
         P.param(0, lo=1, hi=2, doc="x")
+
+
+def _readme_section(title: str) -> str:
+    text = P.README.read_text(encoding="utf-8")
+    start = text.index(f"\n## {title}")
+    end = text.find("\n## ", start + 1)
+    return text[start: end if end > 0 else None]
+
+
+def test_readme_frame_header_table_matches_the_framer():
+    from firmware_model.framer import HEADER_FIELDS
+
+    rows = []
+    for line in _readme_section("8. Framer").splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 4 and cells[0].isdigit():
+            lo, _, hi = cells[1].partition("–")
+            first, last = int(lo), int(hi or lo)
+            rows.append((int(cells[0]), first, last - first + 1, cells[2].strip("`")))
+    assert rows == [(f.word, f.first_bit, f.n_bits, f.name) for f in HEADER_FIELDS]
+
+
+def test_readme_default_widths_are_the_model_s():
+    w = FirmwareConfig().widths()
+    text = _readme_section("Overview")
+    assert f"| Q{w['levels']}.0 |" in text
+    assert f"| {w['mixer']} bits, Q11.13 |" in text and f"| {w['cic_registers']} bits |" in text
+    assert f"| {w['fir_acc']} bits |" in text and f"| {w['fir_out']} bits at 1 kHz |" in text
+    cfg = FirmwareConfig()
+    timing = _readme_section("Timing")
+    assert f"`c0 = {cfg.centre_offset_samples:g}`" in timing
+    assert f"default {cfg.first_output})" in timing
