@@ -26,7 +26,7 @@ from rings_payload.errors import ScenarioError
 GNSS_CLASSES = {
     "none": None,  # no GNSS: the clock is not disciplined
     "ideal": 0.0,
-    "plain": 3e-9,  # single-frequency receiver 1PPS, a few ns rms (TDEV 2-3.5 ns, allantools GPS data)
+    "plain": 3e-9,  # single-frequency 1PPS: a few ns rms (TDEV 2-3.5 ns, allantools GPS data)
     "twstt": 1e-9,  # two-way satellite time transfer class, ~1 ns
     "carrier-phase": 1e-10,  # carrier-phase time transfer, ~0.1 ns class
 }

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from firmware_model import datasheet as D
 from firmware_model import params as P
 from firmware_model.adc import AdcConfig
 from firmware_model.cic import CicConfig
@@ -28,24 +29,24 @@ FW_DIR = Path(P.__file__).parent
 
 
 def test_readme_region_is_the_generated_table():
-    text = P.README.read_text(encoding="utf-8")
-    assert text.count(P.BEGIN) == 1 and text.count(P.END) == 1
-    assert P.region(text) == P.parameter_table(), (
-        "firmware_model/README.md's parameter table is stale: run python -m firmware_model.params")
-    assert P.main(["--check"]) == 0
+    text = D.README.read_text(encoding="utf-8")
+    assert text.count(D.BEGIN) == 1 and text.count(D.END) == 1
+    assert D.region(text) == D.parameter_table(), (
+        "firmware_model/README.md's parameter table is stale: run python -m firmware_model.datasheet")
+    assert D.main(["--check"]) == 0
 
 
 def test_replace_region_is_idempotent_and_needs_both_markers():
-    text = f"head\n{P.BEGIN}\nold table\n{P.END}\ntail\n"
-    new = P.replace_region(text, "| a |\n")
-    assert new == f"head\n{P.BEGIN}\n| a |\n{P.END}\ntail\n"
-    assert P.replace_region(new, "| a |\n") == new and P.region(new) == "| a |\n"
+    text = f"head\n{D.BEGIN}\nold table\n{D.END}\ntail\n"
+    new = D.replace_region(text, "| a |\n")
+    assert new == f"head\n{D.BEGIN}\n| a |\n{D.END}\ntail\n"
+    assert D.replace_region(new, "| a |\n") == new and D.region(new) == "| a |\n"
     with pytest.raises(ValueError, match="markers"):
-        P.replace_region("no markers here", "| a |\n")
+        D.replace_region("no markers here", "| a |\n")
 
 
 def test_the_table_has_one_row_per_parameter_in_chain_order():
-    rows = P.parameter_table().splitlines()[2:]
+    rows = D.parameter_table().splitlines()[2:]
     paths = [path for path, _ in P.walk(FirmwareConfig)]
     assert [r.split("|")[1].strip().strip("`") for r in rows] == paths
     assert paths[0] == "adc.bits" and "fir.taps" in paths and "timestamp.frac_bits" in paths
@@ -190,7 +191,7 @@ def test_param_refuses_a_declaration_without_legal_values_or_with_a_bad_default(
 
 
 def _readme_section(title: str) -> str:
-    text = P.README.read_text(encoding="utf-8")
+    text = D.README.read_text(encoding="utf-8")
     start = text.index(f"\n## {title}")
     end = text.find("\n## ", start + 1)
     return text[start: end if end > 0 else None]
