@@ -32,7 +32,8 @@ def test_readme_region_is_the_generated_table():
     text = D.README.read_text(encoding="utf-8")
     assert text.count(D.BEGIN) == 1 and text.count(D.END) == 1
     assert D.region(text) == D.parameter_table(), (
-        "firmware_model/README.md's parameter table is stale: run python -m firmware_model.datasheet")
+        "firmware_model/README.md's parameter table is stale: "
+        "run python -m firmware_model.datasheet")
     assert D.main(["--check"]) == 0
 
 
