@@ -32,7 +32,7 @@ lint: $(VENV)/.installed-test
 clean: clean-cache
 	rm -rf $(VENV) $(DEMO_OUT) build *.egg-info
 
-# numba caches a compiled kernel with the code it inlines from other modules, but checks
-# only its own module's file: after editing one module alone, clear them
+# numba's on-disk caches (the kernels recompile on their own after any edit of the code
+# they depend on: firmware_model/jit.py); this only frees the space
 clean-cache:
 	find rings_payload firmware_model -name '*.nbi' -delete -o -name '*.nbc' -delete

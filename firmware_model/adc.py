@@ -38,10 +38,10 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 from scipy import special
 
 from firmware_model.formats import QFormat
+from firmware_model.jit import cached_njit
 from firmware_model.params import check, param
 
 VLBI2_THRESHOLD_SIGMA = 0.9816  # TMS 2017 Table 8.1, optimum 2-bit (four-level) quantiser
@@ -109,7 +109,7 @@ class AdcConfig:
                 "level_table": self.level_table.tolist()}
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def quantise_one(v, half):
     """Two's-complement code of one component ``v`` (already times the AGC gain) and 1 if
     it was clipped."""
@@ -121,7 +121,7 @@ def quantise_one(v, half):
     return int(q), 0
 
 
-@njit(cache=True)
+@cached_njit
 def _adc(x, gain, bits, offset, codes, clipped):
     half = 1 << (bits - 1)
     nclip = 0
@@ -134,7 +134,7 @@ def _adc(x, gain, bits, offset, codes, clipped):
     clipped[0] += nclip
 
 
-@njit(cache=True)
+@cached_njit
 def _adc_levels(xf, gain, bits, table, uniform, levels, clipped):
     """ADC and decoder in one pass over the interleaved components ``xf`` (the production
     path; equal to ``decode(codes)``, tested): ``quantise_one`` written with ``min``/``max``
@@ -154,7 +154,7 @@ def _adc_levels(xf, gain, bits, table, uniform, levels, clipped):
     clipped[0] += nclip
 
 
-@njit(cache=True)
+@cached_njit
 def _decode(codes, table, offset, half, out):
     for i in range(codes.size):
         out[i] = table[codes[i] if offset else codes[i] + half]

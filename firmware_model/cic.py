@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from firmware_model.formats import ceil_log2, rhaz, saturate, wrap
+from firmware_model.jit import cached_njit
 from firmware_model.params import check, param
 
 
@@ -86,7 +86,7 @@ class CicConfig:
                 "rounding": "half away from zero", "overflow": "wrap (integrators, combs)"}
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def integrate(integ, c, v, B):
     """Push one input component through the ``N`` wrapping integrators."""
     for k in range(integ.shape[0]):
@@ -94,7 +94,7 @@ def integrate(integ, c, v, B):
         integ[k, c] = v
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def comb(v, combs, ptr, c, B, shift, full):
     """The decimated output of component ``c`` from the last integrator's value ``v`` (any
     int64 congruent to it modulo ``2^B``): ``N`` combs, then the output shift and
@@ -107,13 +107,13 @@ def comb(v, combs, ptr, c, B, shift, full):
     return saturate(rhaz(v, shift), full)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def comb_out(integ, combs, ptr, c, B, shift, full):
     """:func:`comb` of the last integrator of component ``c``."""
     return comb(integ[integ.shape[0] - 1, c], combs, ptr, c, B, shift, full)
 
 
-@njit(cache=True)
+@cached_njit
 def _cic(x, integ, combs, cptr, phase, R, M, B, shift, full, out, sat):
     m = 0
     for n in range(x.size // 2):

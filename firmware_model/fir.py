@@ -24,11 +24,11 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 from scipy import signal
 
 from firmware_model.cic import CicConfig
 from firmware_model.formats import QFormat, rhaz, saturate
+from firmware_model.jit import cached_njit
 from firmware_model.params import check, param
 
 
@@ -89,7 +89,7 @@ def response(taps: np.ndarray, f_cycles: np.ndarray) -> np.ndarray:
     return h / np.sum(taps)
 
 
-@njit(cache=True)
+@cached_njit
 def _fir(x, ring, ptr, h, D, phase, shift, full, out, sat):
     """``ring`` holds the last ``L - 1`` inputs (interleaved) twice over, at slots ``p`` and
     ``p + L - 1``, so that the ``L - 1`` most recent, oldest first, are the contiguous slots

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from numba import njit
+from firmware_model.jit import cached_njit
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ def ceil_log2(x: int) -> int:
     return max(0, (int(x) - 1).bit_length())
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def rhaz(v, s):
     """Round-half-away-from-zero right shift of an int64 by ``s >= 0`` bits."""
     if s == 0:
@@ -65,7 +65,7 @@ def rhaz(v, s):
     return -((-v + half) >> s)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def saturate(v, full):
     """Clip to ``[-full, full]``; returns ``(value, 1 if clipped else 0)``."""
     if v > full:
@@ -75,7 +75,7 @@ def saturate(v, full):
     return v, 0
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def wrap(v, bits):
     """Two's-complement wrap of an int64 to ``bits`` bits (1 <= bits <= 64)."""
     if bits >= 64:

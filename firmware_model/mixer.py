@@ -13,22 +13,22 @@ bits, the sum of two such products one more.  The configuration checks that this
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from firmware_model.formats import QFormat
+from firmware_model.jit import cached_njit
 
 
 def output_format(level_bits: int, lut_amp_bits: int) -> QFormat:
     return QFormat(level_bits + 2, lut_amp_bits - 1)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def mix_one(xi, xq, c, s):
     """One complex product ``(xi + j xq) (c - j s)``."""
     return xi * c + xq * s, xq * c - xi * s
 
 
-@njit(cache=True)
+@cached_njit
 def _mix(x, lo, out):
     for n in range(x.size // 2):
         out[2 * n], out[2 * n + 1] = mix_one(x[2 * n], x[2 * n + 1], lo[2 * n], lo[2 * n + 1])

@@ -34,9 +34,9 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from firmware_model.formats import QFormat, wrap
+from firmware_model.jit import cached_njit
 from firmware_model.params import check, param
 
 
@@ -173,7 +173,7 @@ class NcoSchedule:
         return out
 
 
-@njit(cache=True)
+@cached_njit
 def _acc_one(n, f0, f1, a, interval, U, W):
     i = n // interval
     if i < 0:
@@ -187,7 +187,7 @@ def _acc_one(n, f0, f1, a, interval, U, W):
     return acc & ((1 << W) - 1), f0[i] + u * f1[i]
 
 
-@njit(cache=True)
+@cached_njit
 def _chain_starts(f0, f1, acc0, interval, U, W, a):
     a[0] = acc0 & ((1 << W) - 1)
     for i in range(1, f0.size):
@@ -195,13 +195,13 @@ def _chain_starts(f0, f1, acc0, interval, U, W, a):
         a[i] = (a[i] + f0[i - 1] + ((interval - 1) // U) * f1[i - 1]) & ((1 << W) - 1)
 
 
-@njit(cache=True)
+@cached_njit
 def _acc_at(n, f0, f1, a, interval, U, W, out):
     for j in range(n.size):
         out[j] = _acc_one(n[j], f0, f1, a, interval, U, W)[0]
 
 
-@njit(cache=True)
+@cached_njit
 def _cycles_at(x, f0, f1, a, interval, U, W, out):
     inv = 1.0 / float(1 << W)
     for j in range(x.size):
@@ -211,7 +211,7 @@ def _cycles_at(x, f0, f1, a, interval, U, W, out):
         out[j] = c - math.floor(c)
 
 
-@njit(cache=True)
+@cached_njit
 def next_update(ftw, i, u, f0, f1, nu):
     """The FTW schedule at an update boundary: returns the new ``(ftw, i, u)`` (interval
     ``i``, update ``u`` within it); ``ftw`` steps by ``F1`` per update, so it equals
@@ -222,7 +222,7 @@ def next_update(ftw, i, u, f0, f1, nu):
     return ftw + f1[i], i, u
 
 
-@njit(cache=True)
+@cached_njit
 def nco_start(n0, f0, f1, a, interval, U, W):
     """State ``(acc, ftw, i, u, r)`` at ADC sample ``n0`` (``r``: sample within the
     update)."""
@@ -232,7 +232,7 @@ def nco_start(n0, f0, f1, a, interval, U, W):
     return acc, ftw, i, k // U, k - (k // U) * U
 
 
-@njit(cache=True)
+@cached_njit
 def _nco_block(n0, count, f0, f1, a, interval, U, W, P, cos_t, sin_t, lo):
     """LO samples for ADC samples n0 .. n0+count-1: interleaved (cos, sin) table words."""
     acc, ftw, i, u, r = nco_start(n0, f0, f1, a, interval, U, W)

@@ -28,13 +28,13 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from firmware_model import mixer
 from firmware_model.adc import Adc, AdcConfig
 from firmware_model.cic import Cic, CicConfig, comb
 from firmware_model.fir import Fir, FirConfig, design
 from firmware_model.formats import ceil_log2, wrap
+from firmware_model.jit import cached_njit
 from firmware_model.nco import Nco, NcoConfig, NcoSchedule, nco_start, next_update
 from firmware_model.params import check, param
 from firmware_model.requant import GAIN_FRAC_BITS, OUTPUT_WIDTHS, gain_word, requantise_int
@@ -137,7 +137,7 @@ class FirmwareConfig:
         }
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _acc8(v, a0, a1, a2, a3, a4, a5, a6, a7, N):
     """One input ``v`` through ``N <= 8`` integrators held in scalars, in plain int64
     arithmetic (wrapping modulo 2^64, congruent modulo 2^B to the B-bit registers)."""
@@ -159,7 +159,7 @@ def _acc8(v, a0, a1, a2, a3, a4, a5, a6, a7, N):
     return a0, a1, a2, a3, a4, a5, a6, a7
 
 
-@njit(cache=True)
+@cached_njit
 def _nco_mix_cic(levels, n0, f0, f1, a, interval, U, W, P, cos_t, sin_t,
                  integ, combs, cptr, phase, R, M, B, shift, full, out, sat):
     """NCO, mixer and CIC fused in one pass over a block (the production path): the same

@@ -15,12 +15,12 @@ component, independent of the signal (Widrow & Kollar, *Quantization Noise*, 200
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from firmware_model.formats import rhaz, saturate
+from firmware_model.jit import cached_njit
 
 
-@njit(cache=True)
+@cached_njit
 def _requant(x, scale, full, out):
     sat = 0
     for n in range(x.size):
@@ -51,7 +51,7 @@ GAIN_FRAC_BITS = 16  # the requantiser's gain word is unsigned Q(g).16
 OUTPUT_WIDTHS = (8, 16)  # the recorded widths the requantiser produces (ci8, ci16_le)
 
 
-@njit(cache=True)
+@cached_njit
 def _requant_int(x, gain, shift, full, out):
     sat = 0
     for n in range(x.size):

@@ -31,8 +31,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from scipy.optimize import nnls
+
+from rings_payload.numerics.jit import cached_njit
 
 ALPHAS = (2, 1, 0, -1, -2)
 NAMES = {2: "white PM", 1: "flicker PM", 0: "white FM", -1: "flicker FM", -2: "random-walk FM"}
@@ -88,7 +89,7 @@ def flicker_bank(h_flicker: float, tau0_s: float, f_min_hz: float, per_decade: i
     return rho[keep], np.sqrt(w[keep] * h_flicker)
 
 
-@njit(cache=True)
+@cached_njit
 def _generate(z, n, tau0, s_wpm, rho_pm, a_pm, s_wfm, rho_fm, a_fm, s_rw, state_pm, state_fm,
               state, out):
     # state = [x_integrated, y_randomwalk]

@@ -14,11 +14,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from scipy import fft as sfft
 
+from rings_payload.numerics.jit import cached_njit
 
-@njit(cache=True)
+
+@cached_njit
 def _abs2(G, out):
     """``out = |G|^2`` (complex64 in, float32 out; a loop LLVM vectorises)."""
     g = G.reshape(-1).view(np.float32)

@@ -55,17 +55,16 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
-from scipy import fft as sfft
-
 from rings_payload.correlator.fringe import fringe_fit
 from rings_payload.correlator.fxresult import FxResult
 from rings_payload.correlator.pipeline import gather, setup
 from rings_payload.correlator.rotation import anchored, kinks, rotate_into, tolerance
 from rings_payload.errors import RecordingError
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.recording.format import DATATYPES
 from rings_payload.recording.indexmap import file_at, global_at
 from rings_payload.recording.reader import verify_sha512
+from scipy import fft as sfft
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
 CHUNK_SAMPLES = 1 << 19  # per station and chunk of APs: one read, one rotation plan
@@ -76,7 +75,7 @@ XROW = 32  # bins per row of the fractional-delay phasor table (16 is too short 
 XANCHOR = 256  # bins between exact evaluations of the fractional-delay phasor
 
 
-@njit(cache=True, fastmath={"contract"})
+@cached_njit(fastmath={"contract"})
 def _delay_phasors(d, n, pr, pi):
     """``pr + j pi = exp(j d k_f)`` for the ``n`` bins in FFT order (``k_f = k`` below
     ``n/2``, ``k - n`` from it): rows of :data:`XROW` bins, each the product of its row
@@ -103,7 +102,7 @@ def _delay_phasors(d, n, pr, pi):
             pi[k0 + j] = ar * pi[j] + ai * pr[j]
 
 
-@njit(cache=True, fastmath={"contract"})
+@cached_njit(fastmath={"contract"})
 def _cross_acc(Z1, Z2, delta, row, acc):
     """``acc[row[a], 0] + j acc[row[a], 1] += Z1[a] conj(Z2[a]) exp(-2 pi j f_k delta[a] /
     f_s)`` (``f_k`` in FFT order; ``acc``: float64 ``(rows, 2, n)``, real and imaginary
@@ -133,7 +132,7 @@ def _cross_acc(Z1, Z2, delta, row, acc):
             vi[k] += cr * pi[k] + ci * pr[k]
 
 
-@njit(cache=True)
+@cached_njit
 def _finish_aps(acc, cnt, g, Vc, power, V):
     """Per AP row ``a`` of ``acc`` (segment sums, float64, :func:`_cross_acc`'s layout):
     the mean into ``V`` (single precision; rows with no segment left at 0), its ``g``

@@ -34,9 +34,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from rings_payload.geometry.delaypoly import cycles_at
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.numerics.phasor import (
     OFFSETS,
     ROW,
@@ -54,7 +54,7 @@ ROT_SUB = 128  # anchors of a block that fails its check: sub-blocks, so that on
 ROT_TOL_CYCLES = 1e-8  # largest quadratic-vs-exact phase difference at the check anchors
 
 
-@njit(cache=True)
+@cached_njit
 def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
     """The reference rotation, every phase evaluated at every sample."""
     for n in range(x.size):
@@ -65,7 +65,7 @@ def _rotate(x, t, psi, xh, f, w0, t_ev, d_lo, d_h, tau0, coef, out):
         out[n] = x[n] * complex(math.cos(ph), math.sin(ph))
 
 
-@njit(cache=True)
+@cached_njit
 def _fit(c_anch, bl, tol, coef, bad):
     """Block ``i`` (``bl[i]`` samples, anchors ``c_anch[i]``): ``coef[i] = (c0, beta,
     alpha)``, the quadratic through its anchors (:func:`rings_payload.numerics.phasor.fit_block`),
@@ -80,7 +80,7 @@ def _fit(c_anch, bl, tol, coef, bad):
         bad[i] = not ok
 
 
-@njit(cache=True, fastmath={"contract"})
+@cached_njit(fastmath={"contract"})
 def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, coef, tol, outf, fix_idx, fix):
     """Blocks ``k0 .. k1-1``: the ``bl[i]`` samples from file index ``bs[i]`` (``raw``: the
     interleaved components of the file from ``s0`` on) into the complex samples of ``outf``
@@ -105,7 +105,7 @@ def _rotate_blocks(raw, s0, bs, bl, bd, d0, k0, k1, coef, tol, outf, fix_idx, fi
             chains_mul(raw, bs[i] - s0, out, d, lb, c0, beta, alpha)
 
 
-@njit(cache=True)
+@cached_njit
 def _cut(starts, lengths, dest, block, cuts, out_s, out_l, out_d):
     """The blocks of :func:`blocks` into ``out_*`` (empty arrays: count only); returns
     how many."""

@@ -29,12 +29,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from rings_payload.clocks.gnss import ClockEstimate
 from rings_payload.correlator.rotation import rotate_runs
 from rings_payload.errors import RecordingError
 from rings_payload.geometry.delaypoly import DelayPolynomial
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.recording.indexmap import global_index
 from rings_payload.recording.reader import Recording
 
@@ -42,7 +42,7 @@ BLOCK = 1 << 18
 MIN_SEGMENTS = 8  # fewer valid segments than this: no estimate (refused)
 
 
-@njit(cache=True)
+@cached_njit
 def _accumulate(z, seg, t, sums, power, counts, tsum):
     """Segment sums of the rotated samples ``z``: sum, power, count and time sum."""
     for n in range(z.size):

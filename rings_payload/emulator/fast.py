@@ -41,12 +41,12 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from firmware_model.adc import AdcConfig, efficiency
 from firmware_model.requant import requantise
 from rings_payload.emulator.components import sky_components
 from rings_payload.geometry.timebase import format_utc
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.recording.nco import NcoModel
 from rings_payload.recording.writer import RecordingWriter
 from rings_payload.signal.linkbudget import undb
@@ -55,7 +55,7 @@ from rings_payload.signal.sky import add_thermal_noise, add_tones
 DATATYPE_BITS = {"ci16_le": 16, "ci8": 8, "cf32_le": None}
 
 
-@njit(cache=True)
+@cached_njit
 def _mix_dump(x, psi_cycles, dec, out):
     for m in range(out.size):
         acc = 0.0 + 0.0j
@@ -129,7 +129,7 @@ class FastReceiver:
         }
 
 
-@njit(cache=True)
+@cached_njit
 def _dump(x, dec, out):
     """Integrate and dump: ``out[m]`` is the mean of ``x[m dec .. m dec + dec - 1]``."""
     for m in range(out.size):

@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from firmware_model.adc import efficiency
 from firmware_model.buffer import OnboardBuffer
@@ -40,6 +39,7 @@ from rings_payload.emulator.components import sky_components
 from rings_payload.emulator.deframer import ChannelSink
 from rings_payload.emulator.metadata import latches_for
 from rings_payload.emulator.plan import StationPlan, plan_station
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.numerics.splitphase import frac_product_array
 from rings_payload.recording.nco import IntegerNcoModel
 from rings_payload.recording.writer import RecordingWriter
@@ -86,7 +86,7 @@ class AnalogInput:
         return out
 
 
-@njit(cache=True)
+@cached_njit
 def _clipped_per_window(x, gain, n0, w0, width, counts):
     """Components of ``x`` (ADC samples ``n0 ..``) that the ADC clips (``x gain >= 1`` or
     ``< -1``: ``quantise_one``'s test, since ``x gain 2^(N-1)`` scales exactly), summed per

@@ -22,9 +22,9 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit
 from numpy.polynomial import chebyshev as C
 
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.numerics.splitphase import frac_product
 
 
@@ -96,7 +96,7 @@ class DelayPolynomial:
         return out
 
 
-@njit(cache=True)
+@cached_njit
 def _clenshaw(c, x):
     b1 = 0.0
     b2 = 0.0
@@ -105,13 +105,13 @@ def _clenshaw(c, x):
     return x * b1 - b2 + c[0]
 
 
-@njit(cache=True)
+@cached_njit
 def _eval_series(coef, idx, x, out):
     for n in range(x.size):
         out[n] = _clenshaw(coef[idx[n]], x[n])
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def series_at(t, t_lo, h, tau0, coef):
     """Interval index ``i`` and series value ``q`` at ``t``: ``dtau(t) = tau0[i] + q``."""
     i = int(math.floor((t - t_lo) / h))
@@ -119,7 +119,7 @@ def series_at(t, t_lo, h, tau0, coef):
     return i, _clenshaw(coef[i], 2.0 * (t - (t_lo + i * h)) / h - 1.0)
 
 
-@njit(cache=True)
+@cached_njit
 def reception_times(t1, a_lo, a_h, a_tau0, a_coef, b_lo, b_h, b_tau0, b_coef, iters, out):
     """``out[n] = t1[n] + u``, ``u`` the fixed point of ``u = dtau_b(t1 + u) - dtau_a(t1)``
     by ``iters`` iterations from 0 (the station-2 reception time of the wavefront station 1
@@ -136,14 +136,14 @@ def reception_times(t1, a_lo, a_h, a_tau0, a_coef, b_lo, b_h, b_tau0, b_coef, it
         out[n] = t + u
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def cycles_at(freq_hz, t, t_lo, h, tau0, coef):
     """``freq_hz * dtau(t)`` modulo whole cycles (not reduced to [0, 1)), and ``dtau(t)``."""
     i, q = series_at(t, t_lo, h, tau0, coef)
     return frac_product(freq_hz, tau0[i]) + freq_hz * q, tau0[i] + q
 
 
-@njit(cache=True)
+@cached_njit
 def delay_cycles(freq_hz, t, t_lo, h, tau0, coef, out):
     """``out[n] = frac(freq_hz * dtau(t[n]))`` for a :class:`DelayPolynomial`'s arrays."""
     for n in range(t.size):

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from rings_payload.numerics.jit import cached_njit
 
 OFFSETS = np.array([0.0, 1.0, 0.25, 0.5, 0.75, 1.0])  # index 1: one sample; others: x L
 ROW = 16  # samples per row of rows_mul: 4 AVX2 registers of float64 pairs per component
@@ -59,12 +59,12 @@ def anchor_offsets(count: int, block: int) -> np.ndarray:
     return offs
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _wrap(c):
     return c - math.floor(c + 0.5)
 
 
-@njit(cache=True)
+@cached_njit
 def fit_block(c, lb, tol):
     """``(ok, c0, beta, alpha)`` of the quadratic through the anchors ``c[0..5]`` (cycles)
     of a block of ``lb`` samples; ``ok`` if it meets the check anchors within ``tol``."""
@@ -82,13 +82,13 @@ def fit_block(c, lb, tol):
     return ok, c[0], beta, alpha
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _cis(c):
     g = 2.0 * math.pi * c
     return complex(math.cos(g), math.sin(g))
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _starts(c0, beta, alpha, amp, qa, wa):
     """Chain ``c`` (``c = 0..3``) holds samples ``n = 4 j + c``: its phasor at ``n = c`` and
     its first step ``exp(2 pi j (c(n + 4) - c(n)))``, ``c(n + 4) - c(n) = 4 beta + alpha
@@ -98,7 +98,7 @@ def _starts(c0, beta, alpha, amp, qa, wa):
         wa[ch] = _cis(4.0 * beta + alpha * (8 * ch + 16))
 
 
-@njit(cache=True)
+@cached_njit
 def chains_add(out, s, lb, c0, beta, alpha, amp):
     """``out[s + n] += amp exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``."""
     qa = np.empty(4, dtype=np.complex128)
@@ -127,7 +127,7 @@ def chains_add(out, s, lb, c0, beta, alpha, amp):
         out[s + 4 * m + ch] += qa[ch]
 
 
-@njit(cache=True)
+@cached_njit
 def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
     """``out[s + n] = x[xs + n] exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``, the
     complex samples ``x`` read from the interleaved components ``raw`` (any dtype);
@@ -179,7 +179,7 @@ def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
         out[s + 4 * m + ch] = complex(raw[i], raw[i + 1]) * qa[ch]
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def rows_error(alpha, lb):
     """The largest phase (cycles) :func:`rows_mul` leaves out over ``lb`` samples: the
     cross term ``2 |alpha| R k j`` at its largest ``k j`` over ``R k + j < lb``, ``j < R``
@@ -189,7 +189,7 @@ def rows_error(alpha, lb):
     return 2.0 * abs(alpha) * ROW * kj
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def rows_mul(raw, xs, outf, s, lb, c0, beta, alpha, col):
     """``out[s + n] = x[xs + n] exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb`` but
     for the cross term (:func:`rows_error`), as ``A_k B_j`` (``n = R k + j``, ``R`` =
@@ -221,7 +221,7 @@ def rows_mul(raw, xs, outf, s, lb, c0, beta, alpha, col):
     _row(x, y, 2 * R * m, lb - R * m, A, cre, cim)  # the rest
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _row(x, y, o, cnt, A, cre, cim):
     """``cnt`` samples of a row of :func:`rows_mul` from component ``o``: ``y = x A B_j``."""
     ar, ai = A.real, A.imag

@@ -13,19 +13,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from rings_payload.numerics.jit import cached_njit
 
 _SPLIT = 134217729.0  # 2**27 + 1, Veltkamp splitting constant for float64
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _split(a):
     c = _SPLIT * a
     hi = c - (c - a)
     return hi, a - hi
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def two_prod(a, b):
     """``(p, e)`` with ``p = fl(a*b)`` and ``a*b = p + e`` exactly."""
     p = a * b
@@ -35,7 +36,7 @@ def two_prod(a, b):
     return p, e
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def frac_product(a, b):
     """``frac(a*b)`` in [0, 1), computed from the exact product (error ~ulp of the result)."""
     p, e = two_prod(a, b)
@@ -43,7 +44,7 @@ def frac_product(a, b):
     return fr - math.floor(fr)
 
 
-@njit(cache=True)
+@cached_njit
 def frac_product_array(a, b):
     out = np.empty(b.size)
     for i in range(b.size):

@@ -15,7 +15,8 @@ of stream index 0, whether or not the payload delivered it); :func:`sample_times
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from rings_payload.numerics.jit import cached_njit
 
 
 def _segment_arrays(rec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -31,7 +32,7 @@ def _segment_arrays(rec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return seg
 
 
-@njit(cache=True)
+@cached_njit
 def _map_index(x, key, other, cnt, order, keep, out):
     """``out[n] = x[n] - key[k] + other[k]`` for the run ``k`` (``key[order]`` sorted) whose
     ``[key[k], key[k] + cnt[k])`` holds ``x[n]``; outside every run ``x[n]`` itself if

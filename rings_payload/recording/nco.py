@@ -24,10 +24,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from firmware_model.nco import NcoSchedule
 from rings_payload.geometry.delaypoly import DelayPolynomial
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.numerics.splitphase import frac_product_array
 
 
@@ -140,7 +140,7 @@ def nco_from_meta(d: dict) -> NcoModel | IntegerNcoModel:
     return NcoModel.from_meta(d)
 
 
-@njit(cache=True)
+@cached_njit
 def _nco_cycles(t, t0, upd, p0, p1, p2, out):
     last = p0.size - 1
     for n in range(t.size):

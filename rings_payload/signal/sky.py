@@ -33,9 +33,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, uint64
+from numba import uint64
 
 from rings_payload.geometry.delaypoly import DelayPolynomial, series_at
+from rings_payload.numerics.jit import cached_njit
 from rings_payload.numerics.phasor import (
     OFFSETS,
     anchor_offsets,
@@ -46,7 +47,7 @@ from rings_payload.numerics.phasor import (
 from rings_payload.numerics.splitphase import frac_product
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def symbol(i, seed):
     """The transmitter's data symbol ``i`` (+1 or -1): bit 0 of splitmix64(i, seed), a
     counter-based generator, so any symbol is known exactly at any delay."""
@@ -60,7 +61,7 @@ def symbol(i, seed):
 TRANSITION = 0.5  # fraction of a symbol over which the data level turns (raised cosine)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def data_level(u, seed):
     """The modulating data at ``u`` symbols (emission time x symbol rate): the level of
     symbol ``floor(u)``, turning to the next one with a raised-cosine transition over the
@@ -74,7 +75,7 @@ def data_level(u, seed):
     return (1.0 - w) * d0 + w * symbol(int(i) + 1, seed)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _tone_cycles(fp, f, q, dtau, t, y, phi, x, if_c0, if_step, npos):
     """Tone phase (cycles in [0, 1), before modulation) for one sample: ``fp`` is
     ``frac(f tau0[i])``, ``q`` the series of interval ``i``, ``t`` the true time, ``x`` the
@@ -85,7 +86,7 @@ def _tone_cycles(fp, f, q, dtau, t, y, phi, x, if_c0, if_step, npos):
     return c - math.floor(c)
 
 
-@njit(cache=True)
+@cached_njit
 def _sky_multi(t, x_lo, f, y, phi_cycles, amp, t_lo, h, tau0, coef, if_c0, if_step, n0,
                mod_cycles, sym_rate, sym_seed, out):
     """The reference synthesis, every phase evaluated at every sample: true times ``t``,
@@ -123,7 +124,7 @@ ANCHOR_SAMPLES = 512  # block of the anchored synthesis (rings_payload.numerics.
 PHASE_TOL_CYCLES = 1e-8
 
 
-@njit(cache=True)
+@cached_njit
 def _sky_anchored(count, T0, rate, n0, x_anch, lo_anch, f, y, phi_cycles, amp, t_lo, h, tau0,
                   coef, if_c0, if_step, mod_cycles, sym_rate, sym_seed, L, tol, out, bad):
     """The tones of :func:`_sky_multi` over ``count`` samples at station times
@@ -262,7 +263,7 @@ class SkyTone:
         self.y, self.phase_cycles = float(frac_freq_offset), (phase_rad / (2 * np.pi)) % 1.0
 
 
-@njit(cache=True)
+@cached_njit
 def _add_noise(rng, sigma, out):
     for n in range(out.size):
         re = rng.standard_normal()

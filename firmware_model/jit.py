@@ -1,0 +1,223 @@
+"""Cached numba kernels whose cache follows the code they are compiled from.
+
+numba's ``cache=True`` stamps a kernel's cache with its own module's source only.  A kernel
+is compiled together with what it calls from other modules (``inline="always"`` helpers,
+other njit functions, module-level constants frozen into the machine code), so after an
+edit of one of those modules alone, the next process loads the stale kernel from the cache.
+
+:func:`cached_njit_for` makes a decorator that caches like ``njit(cache=True)`` (same cache
+files, same places: ``NUMBA_CACHE_DIR`` or ``__pycache__``) but stamps each kernel's cache
+with its own source *and* with the sources of every project module its module imports,
+transitively (found statically, from the ``import`` statements; "project" is a given list
+of top-level packages, the rest is never followed).  Editing any of them makes the stamp
+differ, so numba recompiles instead of loading.  The stamp hashes file contents, like
+numba's own since 0.61, so touching a file or checking it out again recompiles nothing.
+
+``firmware_model`` kernels use :data:`cached_njit`; ``rings_payload``'s (which follows both
+packages) is in :mod:`rings_payload.numerics.jit`.
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import importlib.util
+import inspect
+import os
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numba
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
+from numba.core.dispatcher import Dispatcher
+
+__all__ = ["cached_njit", "cached_njit_for", "dependency_files"]
+
+
+@functools.cache
+def _package_base(top: str) -> Path | None:
+    """The directory holding top-level package (or module) ``top``, without importing it."""
+    try:
+        spec = importlib.util.find_spec(top)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.origin or not os.path.exists(spec.origin):
+        return None
+    origin = Path(spec.origin).resolve()
+    return origin.parent.parent if spec.submodule_search_locations else origin.parent
+
+
+def _module_files(name: str, packages: frozenset[str]) -> list[Path]:
+    """Files executed when importing module ``name`` of the project: each package's
+    ``__init__.py`` along the dotted path and the module itself.  Empty when ``name`` is
+    not in ``packages`` or cannot be found."""
+    parts = name.split(".")
+    if parts[0] not in packages:
+        return []
+    base = _package_base(parts[0])
+    if base is None:
+        return []
+    out = []
+    for k in range(1, len(parts) + 1):
+        stem = base.joinpath(*parts[:k])
+        for cand in (stem / "__init__.py", stem.with_suffix(".py")):
+            if cand.is_file():
+                out.append(cand)
+                break
+    return out
+
+
+@functools.cache
+def _parse(path: Path, mtime_ns: int, size: int) -> tuple[bytes, tuple]:
+    """Content hash of ``path`` and its import statements as (module, level, names)
+    (memoised on the file's stamp, so an edit while the process runs is seen)."""
+    data = path.read_bytes()
+    imports = []
+    for node in ast.walk(ast.parse(data, filename=str(path))):
+        if isinstance(node, ast.Import):
+            imports.extend((a.name, 0, ()) for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            imports.append((node.module or "", node.level, tuple(a.name for a in node.names)))
+    return hashlib.sha256(data).digest(), tuple(imports)
+
+
+def _parsed(path: Path):
+    st = path.stat()
+    return _parse(path, st.st_mtime_ns, st.st_size)
+
+
+def _absolute(module: str, level: int, current: str, is_package: bool) -> str:
+    """The absolute name of ``from <level dots><module> import ...`` inside ``current``."""
+    if level == 0:
+        return module
+    pkg = current.split(".") if is_package else current.split(".")[:-1]
+    pkg = pkg[: len(pkg) - (level - 1)] if level > 1 else pkg
+    return ".".join([*pkg, module] if module else pkg)
+
+
+def dependency_files(path: str | os.PathLike, module: str,
+                     packages: Iterable[str]) -> dict[Path, bytes]:
+    """Every project file the module ``module`` (source ``path``) depends on, itself
+    included, mapped to its content hash: the transitive closure of its imports restricted
+    to the top-level ``packages``."""
+    packages = frozenset(packages)
+    seen: dict[Path, bytes] = {}
+    stack = [(Path(path).resolve(), module)]
+    while stack:
+        p, name = stack.pop()
+        if p in seen:
+            continue
+        digest, imports = _parsed(p)
+        seen[p] = digest
+        is_pkg = p.name == "__init__.py"
+        for mod, level, names in imports:
+            target = _absolute(mod, level, name, is_pkg)
+            if not target:
+                continue
+            files = _module_files(target, packages)
+            depth = target.count(".") + 2
+            for sub in names:  # ``from package import submodule``
+                sub_files = _module_files(f"{target}.{sub}", packages) if sub != "*" else []
+                if len(sub_files) == depth:
+                    files.append(sub_files[-1])
+            for f in files:
+                f = f.resolve()
+                if f not in seen:
+                    stack.append((f, _name_of(f, packages)))
+    return seen
+
+
+def _name_of(path: Path, packages: frozenset[str]) -> str:
+    """The dotted module name of a project file (for resolving its relative imports)."""
+    for top in packages:
+        base = _package_base(top)
+        if base is not None and path.is_relative_to(base):
+            rel = path.relative_to(base).with_suffix("")
+            parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+            return ".".join(parts)
+    return path.stem
+
+
+_digests: dict[tuple, tuple[tuple, str]] = {}
+
+
+def _dependency_digest(path: str, module: str, packages: frozenset[str]) -> str:
+    """One hash over :func:`dependency_files` (memoised per module while no file of it
+    changes: a module's kernels share it)."""
+    key = (path, module, packages)
+    if key in _digests:
+        stats, digest = _digests[key]
+        if all(_stat(p) == s for p, s in stats):
+            return digest
+    deps = dependency_files(path, module, packages)
+    h = hashlib.sha256()
+    for p in sorted(deps, key=str):
+        h.update(str(p).encode() + b"\0" + deps[p])
+    digest = h.hexdigest()
+    _digests[key] = (tuple((p, _stat(p)) for p in deps), digest)
+    return digest
+
+
+def _stat(p: Path) -> tuple[int, int] | None:
+    try:
+        st = p.stat()
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
+class _DependencyStampLocator(_CacheLocator):
+    """numba's own locator for the function (cache directory, file names), with a source
+    stamp that also covers the project modules the function's module depends on."""
+
+    def __init__(self, inner: _CacheLocator, py_func, packages: frozenset[str]):
+        self._inner = inner
+        self._deps = _dependency_digest(inspect.getfile(py_func), py_func.__module__, packages)
+
+    def ensure_cache_path(self):
+        self._inner.ensure_cache_path()
+
+    def get_cache_path(self):
+        return self._inner.get_cache_path()
+
+    def get_source_stamp(self):
+        return ("dependencies", self._inner.get_source_stamp(), self._deps)
+
+    def get_disambiguator(self):
+        return self._inner.get_disambiguator()
+
+
+def cached_njit_for(packages: Iterable[str]) -> Callable:
+    """A decorator like ``numba.njit`` that always caches, with the cache stamped by the
+    sources of the project (top-level ``packages``) modules each kernel depends on.
+
+    Use it as ``@cached_njit`` or ``@cached_njit(inline="always", fastmath=...)``;
+    ``cache`` is not an option (it is always on)."""
+    packages = frozenset(packages)
+
+    class _Impl(CompileResultCacheImpl):
+        def __init__(self, py_func):
+            super().__init__(py_func)
+            self._locator = _DependencyStampLocator(self._locator, py_func, packages)
+
+    class _Cache(FunctionCache):
+        _impl_class = _Impl
+
+    def decorator(func=None, **options):
+        if "cache" in options:
+            raise TypeError("cache is always on here: drop the cache option")
+
+        def wrap(f):
+            disp = numba.njit(**options)(f)
+            if isinstance(disp, Dispatcher):  # not under NUMBA_DISABLE_JIT
+                disp._cache = _Cache(disp.py_func)  # what enable_caching() does, our class
+            return disp
+
+        return wrap(func) if func is not None else wrap
+
+    return decorator
+
+
+#: The decorator of firmware_model's kernels.
+cached_njit = cached_njit_for(["firmware_model"])
