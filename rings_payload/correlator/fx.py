@@ -55,16 +55,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import fft as sfft
+
 from rings_payload.correlator.fringe import fringe_fit
 from rings_payload.correlator.fxresult import FxResult
 from rings_payload.correlator.pipeline import gather, setup
 from rings_payload.correlator.rotation import anchored, kinks, rotate_into, tolerance
 from rings_payload.errors import RecordingError
 from rings_payload.numerics.jit import cached_njit
+from rings_payload.numerics.phasor import cmul
 from rings_payload.recording.format import DATATYPES
 from rings_payload.recording.indexmap import file_at, global_at
 from rings_payload.recording.reader import verify_sha512
-from scipy import fft as sfft
 
 BATCH_SAMPLES = 32768  # per station and batch: rotation, FFT and cross spectrum in cache
 CHUNK_SAMPLES = 1 << 19  # per station and chunk of APs: one read, one rotation plan
@@ -86,7 +88,7 @@ def _delay_phasors(d, n, pr, pi):
     for j in range(XROW):
         pr[j] = b.real
         pi[j] = b.imag
-        b *= e
+        b = cmul(b, e)  # not numba's *: see rings_payload.numerics.phasor
     step = b  # exp(j d XROW)
     A = complex(1.0, 0.0)
     for m in range(1, n // XROW):
@@ -95,7 +97,7 @@ def _delay_phasors(d, n, pr, pi):
             kk = k0 if k0 < n // 2 else k0 - n
             A = complex(math.cos(d * kk), math.sin(d * kk))
         else:
-            A *= step
+            A = cmul(A, step)
         ar, ai = A.real, A.imag
         for j in range(XROW):
             pr[k0 + j] = ar * pr[j] - ai * pi[j]

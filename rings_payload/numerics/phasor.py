@@ -26,6 +26,14 @@ alpha j^2))`` (once per block).  Every product is independent of the others, so 
 runs in SIMD registers (2x the chains).  What it leaves out is the cross term ``2 alpha R k
 j`` of ``alpha n^2``, at most :func:`rows_error` (``< 2 |alpha| R lb``) cycles; callers use it
 where that is within their tolerance.
+
+Complex products in the kernels that rotate samples go through :func:`sample_product` (and
+:func:`cmul`), not numba's ``*``: numba compiles its complex product once per process and
+reuses it in every later kernel with the floating-point flags of the kernel that needed it
+first (FMA contraction or not), so a kernel's result depended on what else the process (or
+the process that filled the numba cache) had compiled before.  Written out, a product takes
+the flags of the kernel it is in; over integer samples it is never contracted (what the
+cold-cache outputs had, kept bit for bit).
 """
 
 from __future__ import annotations
@@ -33,10 +41,55 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import types
+from numba.extending import overload
+
 from rings_payload.numerics.jit import cached_njit
 
 OFFSETS = np.array([0.0, 1.0, 0.25, 0.5, 0.75, 1.0])  # index 1: one sample; others: x L
 ROW = 16  # samples per row of rows_mul: 4 AVX2 registers of float64 pairs per component
+
+
+@cached_njit(inline="always")
+def cmul(z, w):
+    """``z w`` of two complex numbers as numba's ``*`` computes it (CPython's
+    ``_Py_c_prod``), with the flags of the kernel it is inlined into."""
+    a, b, c, d = z.real, z.imag, w.real, w.imag
+    return complex(a * c - b * d, a * d + b * c)
+
+
+@cached_njit(fastmath=False)
+def _cmul_uncontracted(z, w):
+    """:func:`cmul` never FMA-contracted, even called from a kernel that contracts (an
+    explicit ``fastmath=False`` is not inherited from the caller; LLVM inlines it)."""
+    a, b, c, d = z.real, z.imag, w.real, w.imag
+    return complex(a * c - b * d, a * d + b * c)
+
+
+def sample_product(x, z, w):
+    """``z w`` (``w`` complex or real) in a kernel rotating the samples ``x`` (their
+    interleaved components): for integer samples never contracted, otherwise with the
+    kernel's flags (as :func:`cmul`).  A real ``w`` is taken as ``w + 0j``, as numba's
+    ``*`` does."""
+    return z * w
+
+
+@overload(sample_product, inline="always")
+def _sample_product(x, z, w):
+    real_w = isinstance(w, (types.Float, types.Integer))
+    if isinstance(x, types.Array) and isinstance(x.dtype, types.Integer):
+        if real_w:
+            return lambda x, z, w: _cmul_uncontracted(z, complex(w, 0.0))
+        return lambda x, z, w: _cmul_uncontracted(z, w)
+    if real_w:
+        def product(x, z, w):
+            a, b, c, d = z.real, z.imag, w, 0.0
+            return complex(a * c - b * d, a * d + b * c)
+    else:
+        def product(x, z, w):
+            a, b, c, d = z.real, z.imag, w.real, w.imag
+            return complex(a * c - b * d, a * d + b * c)
+    return product
 
 
 def check_tolerance(base_cycles: float, rate_hz: float, t_max_s: float) -> float:
@@ -89,12 +142,13 @@ def _cis(c):
 
 
 @cached_njit(inline="always")
-def _starts(c0, beta, alpha, amp, qa, wa):
+def _starts(c0, beta, alpha, amp, qa, wa, x):
     """Chain ``c`` (``c = 0..3``) holds samples ``n = 4 j + c``: its phasor at ``n = c`` and
     its first step ``exp(2 pi j (c(n + 4) - c(n)))``, ``c(n + 4) - c(n) = 4 beta + alpha
-    (8 n + 16)``; every step multiplies by ``exp(2 pi j 32 alpha)``."""
+    (8 n + 16)``; every step multiplies by ``exp(2 pi j 32 alpha)``.  ``x``: the samples
+    the chains rotate (:func:`sample_product`)."""
     for ch in range(4):
-        qa[ch] = _cis(c0 + (beta + alpha * ch) * ch) * amp
+        qa[ch] = sample_product(x, _cis(c0 + (beta + alpha * ch) * ch), amp)
         wa[ch] = _cis(4.0 * beta + alpha * (8 * ch + 16))
 
 
@@ -103,7 +157,7 @@ def chains_add(out, s, lb, c0, beta, alpha, amp):
     """``out[s + n] += amp exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``."""
     qa = np.empty(4, dtype=np.complex128)
     wa = np.empty(4, dtype=np.complex128)
-    _starts(c0, beta, alpha, amp, qa, wa)
+    _starts(c0, beta, alpha, amp, qa, wa, out)
     rr = _cis(32.0 * alpha)
     q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
     w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
@@ -127,14 +181,14 @@ def chains_add(out, s, lb, c0, beta, alpha, amp):
         out[s + 4 * m + ch] += qa[ch]
 
 
-@cached_njit
+@cached_njit(fastmath={"contract"})
 def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
     """``out[s + n] = x[xs + n] exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``, the
     complex samples ``x`` read from the interleaved components ``raw`` (any dtype);
     ``alpha = 0`` runs the cheaper linear recursion."""
     qa = np.empty(4, dtype=np.complex128)
     wa = np.empty(4, dtype=np.complex128)
-    _starts(c0, beta, alpha, 1.0, qa, wa)
+    _starts(c0, beta, alpha, 1.0, qa, wa, raw)
     q0, q1, q2, q3 = qa[0], qa[1], qa[2], qa[3]
     w0, w1, w2, w3 = wa[0], wa[1], wa[2], wa[3]
     m = lb // 4
@@ -144,39 +198,39 @@ def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
         for j in range(m):
             i = 2 * (xs + 4 * j)
             o = s + 4 * j
-            out[o] = complex(raw[i], raw[i + 1]) * q0
-            out[o + 1] = complex(raw[i + 2], raw[i + 3]) * q1
-            out[o + 2] = complex(raw[i + 4], raw[i + 5]) * q2
-            out[o + 3] = complex(raw[i + 6], raw[i + 7]) * q3
-            q0 *= w0
-            q1 *= w0
-            q2 *= w0
-            q3 *= w0
+            out[o] = sample_product(raw, complex(raw[i], raw[i + 1]), q0)
+            out[o + 1] = sample_product(raw, complex(raw[i + 2], raw[i + 3]), q1)
+            out[o + 2] = sample_product(raw, complex(raw[i + 4], raw[i + 5]), q2)
+            out[o + 3] = sample_product(raw, complex(raw[i + 6], raw[i + 7]), q3)
+            q0 = sample_product(raw, q0, w0)
+            q1 = sample_product(raw, q1, w0)
+            q2 = sample_product(raw, q2, w0)
+            q3 = sample_product(raw, q3, w0)
         qa[0], qa[1], qa[2], qa[3] = q0, q1, q2, q3
         for ch in range(lb - 4 * m):
             i = 2 * (xs + 4 * m + ch)
-            out[s + 4 * m + ch] = complex(raw[i], raw[i + 1]) * qa[ch]
+            out[s + 4 * m + ch] = sample_product(raw, complex(raw[i], raw[i + 1]), qa[ch])
         return
     rr = _cis(32.0 * alpha)
     for j in range(m):
         i = 2 * (xs + 4 * j)
         o = s + 4 * j
-        out[o] = complex(raw[i], raw[i + 1]) * q0
-        out[o + 1] = complex(raw[i + 2], raw[i + 3]) * q1
-        out[o + 2] = complex(raw[i + 4], raw[i + 5]) * q2
-        out[o + 3] = complex(raw[i + 6], raw[i + 7]) * q3
-        q0 *= w0
-        q1 *= w1
-        q2 *= w2
-        q3 *= w3
-        w0 *= rr
-        w1 *= rr
-        w2 *= rr
-        w3 *= rr
+        out[o] = sample_product(raw, complex(raw[i], raw[i + 1]), q0)
+        out[o + 1] = sample_product(raw, complex(raw[i + 2], raw[i + 3]), q1)
+        out[o + 2] = sample_product(raw, complex(raw[i + 4], raw[i + 5]), q2)
+        out[o + 3] = sample_product(raw, complex(raw[i + 6], raw[i + 7]), q3)
+        q0 = sample_product(raw, q0, w0)
+        q1 = sample_product(raw, q1, w1)
+        q2 = sample_product(raw, q2, w2)
+        q3 = sample_product(raw, q3, w3)
+        w0 = sample_product(raw, w0, rr)
+        w1 = sample_product(raw, w1, rr)
+        w2 = sample_product(raw, w2, rr)
+        w3 = sample_product(raw, w3, rr)
     qa[0], qa[1], qa[2], qa[3] = q0, q1, q2, q3
     for ch in range(lb - 4 * m):
         i = 2 * (xs + 4 * m + ch)
-        out[s + 4 * m + ch] = complex(raw[i], raw[i + 1]) * qa[ch]
+        out[s + 4 * m + ch] = sample_product(raw, complex(raw[i], raw[i + 1]), qa[ch])
 
 
 @cached_njit(inline="always")
@@ -206,8 +260,8 @@ def rows_mul(raw, xs, outf, s, lb, c0, beta, alpha, col):
     for j in range(R):
         cre[j] = b.real
         cim[j] = b.imag
-        b *= e
-        e *= e2
+        b = sample_product(raw, b, e)
+        e = sample_product(raw, e, e2)
     A = _cis(c0)
     ra = _cis(R * beta + alpha * R * R)  # A_{k+1} / A_k at k = 0
     ga = _cis(2.0 * R * R * alpha)  # its step per row
@@ -216,8 +270,8 @@ def rows_mul(raw, xs, outf, s, lb, c0, beta, alpha, col):
     m = lb // R
     for k in range(m):  # whole rows: a constant trip count, unrolled and vectorised
         _row(x, y, 2 * R * k, R, A, cre, cim)
-        A *= ra
-        ra *= ga
+        A = sample_product(raw, A, ra)
+        ra = sample_product(raw, ra, ga)
     _row(x, y, 2 * R * m, lb - R * m, A, cre, cim)  # the rest
 
 
