@@ -134,6 +134,36 @@ class ClipMonitor:
         return self.clipped.get(frame, 0) > self.limit
 
 
+def settled_receiver(cfg, adc_gain: float, schedules, x_settle: np.ndarray):
+    """The station receiver with its output AGC settled (step 3): a probe receiver digitises
+    ``x_settle`` (the scan's first ``(k0 + settle_outputs) D`` input samples), each channel's
+    gain word is settled on its FIR output there
+    (:func:`firmware_model.receiver.settle_gain`), and a fresh receiver holds those words
+    from the first recorded sample on.
+
+    Returns
+    -------
+    tuple
+        ``(receiver, gain_words, taps_int)``.
+    """
+    probe = StationReceiver(cfg, adc_gain, schedules)
+    levels = probe.adc(x_settle)
+    gains = [settle_gain(cfg, s, probe.taps_int, levels) for s in schedules]
+    return StationReceiver(cfg, adc_gain, schedules, gains), gains, probe.taps_int
+
+
+def scale_counts_per_unit(cfg, adc_gain: float, gain_word: int) -> float:
+    """A channel's small-signal gain, recorded counts per unit of analog amplitude (the
+    ``rings:receiver.scale_counts_per_unit`` the ground reads): ADC levels per unit times
+    the ADC gain, the LUT peak, the CIC gain after its shift, the FIR (unit DC gain) and the
+    requantiser's gain word (Q.16)::
+
+        scale = level_per_unit * adc_gain * lut_peak * cic_gain * G / 2^16
+    """
+    return (cfg.adc.level_per_unit * adc_gain * cfg.nco.peak * cfg.cic.gain
+            * gain_word / 2.0 ** GAIN_FRAC_BITS)
+
+
 def run_station(model, j: int, writers: list[RecordingWriter | None], progress=None) -> dict:
     """Emulate station ``j``'s payload into ``writers`` (one per tone; None for a channel the
     payload does not deliver).
@@ -166,10 +196,7 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
     block = rx.block_samples * D
     settle = min(plan.n_adc, (cfg.first_output + cfg.settle_outputs) * D)
     first = sky.block(0, min(plan.n_adc, max(block, settle)))
-    probe = StationReceiver(cfg, adc_gain, plan.schedules)
-    levels = probe.adc(first[:settle])
-    gains = [settle_gain(cfg, s, probe.taps_int, levels) for s in plan.schedules]
-    rcv = StationReceiver(cfg, adc_gain, plan.schedules, gains)
+    rcv, gains, taps = settled_receiver(cfg, adc_gain, plan.schedules, first[:settle])
 
     # frames (step 5): framer -> clip flag -> buffer -> downlink -> deframer
     F = rx.frame_samples
@@ -214,7 +241,7 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
     counters = rcv.counters()
     return {"plan": plan, "latches": latches_for(model, j, plan.adc_rate_hz, plan.t_adc0_s),
             "channels": [None if sinks[k] is None else
-                         _channel_meta(scn, plan, k, adc_gain, gains[k], probe.taps_int,
+                         _channel_meta(scn, plan, k, adc_gain, gains[k], taps,
                                        counters, sinks[k], link.counters[k], buf.counters)
                          for k in range(len(scn.tones))]}
 
@@ -223,10 +250,7 @@ def _channel_meta(scn, plan: StationPlan, k: int, adc_gain: float, gain_word: in
                   counters: dict, sink: ChannelSink, link: dict, buffer: dict) -> dict:
     """``rings:receiver``, ``rings:nco``, captures and annotations of channel ``k``."""
     rx, cfg = scn.receiver, plan.config
-    # small-signal gain (counts per unit of analog amplitude): ADC levels, LUT peak, CIC
-    # gain after its shift, FIR (unit DC gain), requantiser gain word Q.16
-    out_scale = (cfg.adc.level_per_unit * adc_gain * cfg.nco.peak * cfg.cic.gain
-                 * gain_word / 2.0 ** GAIN_FRAC_BITS)
+    out_scale = scale_counts_per_unit(cfg, adc_gain, gain_word)
     rmeta = {
         "model": "firmware",
         "description": "bit-exact fixed-point chain: ADC, NCO x mixer, CIC, FIR, "

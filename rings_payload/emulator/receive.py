@@ -32,9 +32,8 @@ import numpy as np
 
 from firmware_model.adc import efficiency
 from firmware_model.nco import NcoSchedule
-from firmware_model.receiver import StationReceiver, settle_gain
-from firmware_model.requant import GAIN_FRAC_BITS
 from rings_payload import __version__
+from rings_payload.emulator.payload import scale_counts_per_unit, settled_receiver
 from rings_payload.errors import RecordingError, ScenarioError
 from rings_payload.geometry.timebase import format_utc, parse_utc
 from rings_payload.recording.format import DATATYPES, paths_for
@@ -168,11 +167,8 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     head = block(0, min(n_in, AGC_SAMPLES))
     rms = math.sqrt(float(np.mean(head.real**2 + head.imag**2)) / 2.0) if head.size else 0.0
     adc_gain = cfg.adc.gain_for(rms) if rms > 0 else 1.0
-    probe = StationReceiver(cfg, adc_gain, schedules)
     settle = min(n_in, (cfg.first_output + cfg.settle_outputs) * D)
-    levels = probe.adc(block(0, settle))
-    gains = [settle_gain(cfg, s, probe.taps_int, levels) for s in schedules]
-    rcv = StationReceiver(cfg, adc_gain, schedules, gains)
+    rcv, gains, taps = settled_receiver(cfg, adc_gain, schedules, block(0, settle))
     dt_out = rx.output_datatype
     writers = [RecordingWriter(b, dt_out, force) for b in base]
     step = rx.block_samples * D
@@ -185,7 +181,7 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
             if progress:
                 progress(min(step, need - i0))
         start_s = (cfg.first_output * D + cfg.centre_offset_samples) / fs
-        kappa = cfg.noise_variance_ratio(probe.taps_int)
+        kappa = cfg.noise_variance_ratio(taps)
         counters = rcv.counters()
         paths = []
         for k, (w, c) in enumerate(zip(writers, chans, strict=True)):
@@ -207,10 +203,9 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
                     "output_bits": cfg.output_bits, "lo_freq_hz": f_c,
                     "if_hz": c["offset_hz"], "adc_gain": adc_gain,
                     "output_gain_word": int(gains[k]), "adc_efficiency": efficiency(cfg.adc),
-                    "scale_counts_per_unit": cfg.adc.level_per_unit * adc_gain * cfg.nco.peak
-                    * cfg.cic.gain * gains[k] / 2.0**GAIN_FRAC_BITS,
+                    "scale_counts_per_unit": scale_counts_per_unit(cfg, adc_gain, gains[k]),
                     "agc_rms_fraction": rx.agc_rms_fraction, "noise_variance_ratio": kappa,
-                    "firmware": cfg.to_meta(probe.taps_int),
+                    "firmware": cfg.to_meta(taps),
                     "counters": {"samples": w.samples_written,
                                  "adc_clipped_components": counters["adc_clipped"],
                                  **counters["channels"][k]}},
