@@ -23,9 +23,11 @@ from numba.core.dispatcher import Dispatcher
 
 from firmware_model.jit import dependency_files
 
-DECORATORS = {
-    "trap": "from numba import njit as _njit\n\n\ndef njit(**kw):\n    return _njit(cache=True, **kw)\n",
-    "safe": "from firmware_model.jit import cached_njit_for\n\nnjit = cached_njit_for([__package__])\n",
+DECORATORS = {  # each package's njit
+    "trap": "from numba import njit as _njit\n\n\n"
+            "def njit(**kw):\n    return _njit(cache=True, **kw)\n",
+    "safe": "from firmware_model.jit import cached_njit_for\n\n"
+            "njit = cached_njit_for([__package__])\n",
 }
 
 A = '''
