@@ -16,7 +16,37 @@ from rings_payload.util.atomic import write_text_atomic
 
 def write_collection(path: str | Path, meta_paths: list[Path], description: str,
                      force: bool = False) -> Path:
-    """Write a ``.sigmf-collection`` naming each recording and its metadata's SHA-512."""
+    """Write a ``.sigmf-collection`` naming each recording and its metadata's SHA-512.
+
+    Parameters
+    ----------
+    path : str or Path
+        The collection file to write (atomically: a temporary file renamed when complete).
+    meta_paths : list of Path
+        The recordings' ``.sigmf-meta`` files, in the order the collection lists them.
+        Each stream's ``name`` is the file name without ``.sigmf-meta`` (no folder: the
+        reader looks for it beside the collection).
+    description : str
+        ``core:description`` of the collection.
+    force : bool
+        Overwrite an existing ``path``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false.
+
+    Notes
+    -----
+    ``core:streams[i].hash`` is the SHA-512 (hex) of the metadata file's bytes as they are
+    now; the metadata holds the data file's own ``core:sha512``, so the collection pins
+    both.  The collection declares the ``rings`` extension.
+    """
     path = Path(path)
     streams = []
     for mp in meta_paths:
@@ -35,7 +65,26 @@ def write_collection(path: str | Path, meta_paths: list[Path], description: str,
 
 
 def read_collection(path: str | Path) -> list[Path]:
-    """The ``.sigmf-meta`` paths of a collection, with their hashes checked."""
+    """The ``.sigmf-meta`` paths of a collection, with their hashes checked.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.sigmf-collection`` file.
+
+    Returns
+    -------
+    list of Path
+        ``DIR/NAME.sigmf-meta`` for each ``core:streams`` entry, in its order (``DIR``: the
+        collection's folder).
+
+    Raises
+    ------
+    RecordingError
+        The file is missing or is not a collection (``collection.core:streams``), a stream
+        has no ``name``, names a missing file, or has a ``hash`` that the metadata file's
+        SHA-512 does not match (a stream without ``hash`` is not checked).
+    """
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))

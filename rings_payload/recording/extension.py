@@ -62,7 +62,23 @@ _JSON_TYPES = {"string": str, "integer": int, "double": (int, float), "object": 
 
 
 def check_global(glob: dict, where: str) -> list[str]:
-    """Problems with the ``rings`` fields of a global object (empty list when valid)."""
+    """Problems with the ``rings`` fields of a global object (empty list when valid).
+
+    Parameters
+    ----------
+    glob : dict
+        A recording's SigMF ``global`` object.
+    where : str
+        What the messages name as the place (the metadata file).
+
+    Returns
+    -------
+    list of str
+        One line per problem, in :data:`GLOBAL_FIELDS` order: a required field missing, a
+        value not of its JSON type (a boolean is never an integer or a double; an integer
+        is a double), or an object lacking one of its :data:`OBJECT_KEYS`.  Optional fields
+        that are absent are not problems; fields not in the table are not looked at.
+    """
     problems = []
     for key, typ, required, _ in GLOBAL_FIELDS:
         if key not in glob:

@@ -23,14 +23,31 @@ DATATYPES = {
 
 @functools.cache
 def _validator():
+    """The jsonschema validator of sigmf-python's metadata schema, compiled once."""
     schema = sigmf_schema.get_schema()
     return jsonschema.validators.validator_for(schema)(schema)
 
 
 def validate_meta(meta: dict) -> None:
-    """Check metadata as ``sigmf.validate.validate`` does (schema, declared extension
-    namespaces, sorted ``core:sample_start``) but with the schema compiled once: sigmf
-    re-checks the schema itself on every call (~90 ms).  Raises ``ValueError``."""
+    """Check metadata as ``sigmf.validate.validate`` does, with the schema compiled once.
+
+    The checks are sigmf's: the JSON schema, the declared extension namespaces and the order
+    of ``core:sample_start``; sigmf itself re-checks the schema on every call (~90 ms).
+
+    Parameters
+    ----------
+    meta : dict
+        A parsed ``.sigmf-meta`` document (``global``, ``captures``, ``annotations``).
+
+    Raises
+    ------
+    jsonschema.exceptions.ValidationError
+        The document fails the schema (the most relevant error, ``best_match``).
+    ValueError
+        The captures or the annotations are not sorted by ``core:sample_start`` (a missing
+        one counts as 0), or a key uses a namespace (``ns:key``) that ``core:extensions``
+        does not declare (``core`` is always declared).
+    """
     err = jsonschema.exceptions.best_match(_validator().iter_errors(meta))
     if err is not None:
         raise err
@@ -47,5 +64,18 @@ def validate_meta(meta: dict) -> None:
 
 
 def paths_for(base: str | Path) -> tuple[Path, Path]:
+    """The data and metadata paths of the recording named ``base``.
+
+    Parameters
+    ----------
+    base : str or Path
+        The recording's path without its suffix (``DIR/NAME``).
+
+    Returns
+    -------
+    tuple of Path
+        ``(DIR/NAME.sigmf-data, DIR/NAME.sigmf-meta)``, the suffix appended to the whole
+        name (a dot in ``NAME`` is kept).
+    """
     base = Path(base)
     return base.with_name(base.name + ".sigmf-data"), base.with_name(base.name + ".sigmf-meta")

@@ -55,8 +55,28 @@ def _map_index(x, key, other, cnt, order, keep, out):
 
 
 def global_at(rec, idx) -> np.ndarray:
-    """Global (payload stream) indices of the file samples ``idx``: the capture's
-    ``core:global_index`` plus the offset in the capture (outside every capture: ``idx``)."""
+    """Global (payload stream) indices of the file samples ``idx``.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (its runs, :meth:`~rings_payload.recording.reader.Recording.segments`,
+        are parsed once and kept on it).
+    idx : int or array_like of int
+        File sample indices (0 is the data file's first sample).
+
+    Returns
+    -------
+    ndarray of int64
+        Same shape as ``idx``: ``g = idx - sample_start_k + global_index_k`` for the run
+        ``k`` holding ``idx``; ``idx`` itself where no run holds it (before the first
+        sample or past the end of the file).
+
+    Notes
+    -----
+    The runs are searched by bisection on ``core:sample_start``, which the SigMF schema
+    check keeps sorted.
+    """
     idx = np.asarray(idx, dtype=np.int64)
     s0, g0, cnt, _ = _segment_arrays(rec)
     out = np.empty(idx.size, dtype=np.int64)
@@ -65,8 +85,29 @@ def global_at(rec, idx) -> np.ndarray:
 
 
 def file_at(rec, g) -> np.ndarray:
-    """File sample indices holding the global indices ``g``; -1 where the payload's sample
-    was lost (no capture holds it)."""
+    """File sample indices holding the global (payload stream) indices ``g``.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording.
+    g : int or array_like of int
+        Stream indices (``core:global_index`` numbering).
+
+    Returns
+    -------
+    ndarray of int64
+        Same shape as ``g``: ``g - global_index_k + sample_start_k`` for the run ``k``
+        whose ``[global_index_k, global_index_k + count_k)`` holds ``g``; -1 where no run
+        does (the payload lost that sample, or it lies outside the recording).
+
+    Notes
+    -----
+    The inverse of :func:`global_at` where samples exist.  Runs are searched by bisection
+    in the order of their global indices; runs that overlap in global index (which the
+    deframer never writes) are not supported: only the run with the largest
+    ``core:global_index`` not above ``g`` is looked at.
+    """
     g = np.asarray(g, dtype=np.int64)
     s0, g0, cnt, order = _segment_arrays(rec)
     out = np.empty(g.size, dtype=np.int64)
@@ -75,13 +116,50 @@ def file_at(rec, g) -> np.ndarray:
 
 
 def global_index(rec, start: int, count: int) -> np.ndarray:
-    """Global indices of file samples ``start .. start+count-1`` (:func:`global_at`)."""
+    """Global indices of the file samples ``start .. start+count-1`` (:func:`global_at`).
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording.
+    start : int
+        First file sample.
+    count : int
+        Number of consecutive file samples.
+
+    Returns
+    -------
+    ndarray of int64
+        ``count`` stream indices.
+    """
     return global_at(rec, np.arange(start, start + count, dtype=np.int64))
 
 
 def sample_times(rec, start: int, count: int) -> np.ndarray:
-    """Station times of file samples ``start .. start+count-1``: the sample with global
-    index ``g`` is at ``start_s + g / f_s`` (``start_s``: the time of global index 0, the
-    stream's first sample, whether or not the payload delivered it)."""
+    """Station times of the file samples ``start .. start+count-1``.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (``rings:time.start_s`` and ``core:sample_rate``).
+    start : int
+        First file sample.
+    count : int
+        Number of consecutive file samples.
+
+    Returns
+    -------
+    ndarray of float64
+        Seconds of station time from ``rings:time.epoch_utc``.
+
+    Notes
+    -----
+    The sample with global index ``g`` is at ``T = start_s + g / f_s`` (``start_s``: the
+    station time of global index 0, the stream's first sample, whether or not the payload
+    delivered it), so lost data never moves the times.  For the firmware receiver ``T`` is
+    the centre of the sample's impulse response, for the fast receiver the centre of its
+    integration window.  Station time is the onboard clock's reading ``T = t + x(t)``, not
+    true time.
+    """
     t_start = rec.start_s
     return t_start + global_index(rec, start, count) / rec.sample_rate_hz

@@ -25,7 +25,20 @@ from rings_payload.recording.nco import nco_from_meta
 
 @dataclass
 class Recording:
-    """An opened recording: validated metadata and memory-mapped samples."""
+    """An opened recording: validated metadata and its samples, read on demand.
+
+    Made by :func:`open_recording`.  The samples are read from the file with ordinary reads
+    (:meth:`read`), not memory-mapped.
+
+    Attributes
+    ----------
+    meta_path, data_path : Path
+        The ``.sigmf-meta`` and ``.sigmf-data`` files.
+    meta : dict
+        The parsed metadata (``global``, ``captures``, ``annotations``), validated.
+    start : numpy.datetime64
+        ``captures[0].core:datetime`` (nanosecond digits kept).
+    """
 
     meta_path: Path
     data_path: Path
@@ -94,7 +107,21 @@ class Recording:
         return indexmap.file_at(self, g)
 
     def sample_times(self, start: int, count: int) -> np.ndarray:
-        """Station times of file samples ``start ..`` (:func:`.indexmap.sample_times`)."""
+        """Station times of file samples ``start .. start+count-1``.
+
+        Parameters
+        ----------
+        start : int
+            First file sample.
+        count : int
+            Number of samples.
+
+        Returns
+        -------
+        ndarray of float64
+            ``start_s + g / core:sample_rate`` of each sample's global index ``g``, s from
+            the epoch (:func:`.indexmap.sample_times`).
+        """
         return indexmap.sample_times(self, start, count)
 
     def close(self) -> None:
@@ -108,15 +135,34 @@ class Recording:
 
     @functools.cached_property
     def n_samples(self) -> int:
+        """Complex samples in the data file (its size over the size of one sample)."""
         dt, nc = DATATYPES[self.datatype]
         return os.path.getsize(self.data_path) // (dt.itemsize * nc)
 
     def read(self, start: int, count: int, out: np.ndarray | None = None) -> np.ndarray:
-        """The interleaved components of samples ``start .. start+count-1`` (no scaling),
-        read from the file (not memory-mapped: pages read stay out of the process's
-        resident set, so memory does not grow with what has been read).  ``out``: a
-        contiguous buffer of the file's component type to read into (its first
-        components are returned), to save allocating one per read."""
+        """The interleaved components of samples ``start .. start+count-1``, unscaled.
+
+        Read from the file, not memory-mapped: pages read stay out of the process's
+        resident set, so memory does not grow with what has been read.
+
+        Parameters
+        ----------
+        start : int
+            First file sample (negative: 0).
+        count : int
+            Samples to read; fewer where the file ends first (negative: none).
+        out : ndarray, optional
+            A contiguous buffer to read into, saving one allocation per read; used only if
+            its dtype is the file's component type and it holds ``2 count`` components,
+            otherwise a new array is returned.
+
+        Returns
+        -------
+        ndarray
+            1-D, the file's component type (e.g. ``int16`` for ``ci16_le``): ``I0, Q0, I1,
+            Q1, ...``, ``2 count`` components or fewer at the end of the file; a view of
+            the first components of ``out`` when it was used.
+        """
         dt, nc = DATATYPES[self.datatype]
         start = max(0, int(start))
         count = max(0, min(int(count), self.n_samples - start))
@@ -157,7 +203,20 @@ class Recording:
         return out
 
     def samples(self, start: int, count: int) -> np.ndarray:
-        """``count`` complex samples from ``start`` (complex128, in recorded units)."""
+        """``count`` complex samples from file sample ``start``, in recorded units.
+
+        Parameters
+        ----------
+        start : int
+            First file sample.
+        count : int
+            Samples to read (fewer where the file ends first, as :meth:`read`).
+
+        Returns
+        -------
+        ndarray of complex128
+            ``I + 1j Q`` of each sample, the integers (or floats) as recorded, no scaling.
+        """
         r = self.read(start, count).astype(np.float64)
         return r[0::2] + 1j * r[1::2]
 
@@ -176,7 +235,21 @@ def load_meta(meta_path: Path) -> dict:
 
 
 def check_schema(meta: dict, meta_path: Path) -> None:
-    """:func:`validate_meta`, its failure as one line naming the JSON path."""
+    """:func:`~rings_payload.recording.format.validate_meta`, its failure as one line.
+
+    Parameters
+    ----------
+    meta : dict
+        Parsed metadata.
+    meta_path : Path
+        The file it came from (named in the message).
+
+    Raises
+    ------
+    RecordingError
+        ``"{meta_path}: fails the SigMF schema at {json path}: {message}"``, the message's
+        first line cut to 160 characters.
+    """
     try:
         validate_meta(meta)
     except (ValueError, jsonschema.exceptions.ValidationError) as e:
@@ -189,7 +262,34 @@ def check_schema(meta: dict, meta_path: Path) -> None:
 
 
 def open_recording(meta_path: str | Path, verify_hash: bool = True) -> Recording:
-    """Open and validate one recording; every problem is a one-line :class:`RecordingError`."""
+    """Open and validate one recording.
+
+    Parameters
+    ----------
+    meta_path : str or Path
+        The recording's ``.sigmf-meta`` file; the data file is the ``.sigmf-data`` of the
+        same name beside it.
+    verify_hash : bool
+        Check the data file against ``core:sha512`` where the metadata has one
+        (:func:`verify_sha512`: a file already verified by this process and unchanged since
+        is not read again).
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    RecordingError
+        One line per problem, the first found: the name does not end in ``.sigmf-meta``;
+        the file is missing, not JSON or has no ``global``; the ``rings`` extension is not
+        declared in ``core:extensions``; the SigMF schema fails; ``core:datatype`` is not
+        one of :data:`~rings_payload.recording.format.DATATYPES`; ``core:sample_rate`` is
+        missing; a ``rings`` field is missing or malformed
+        (:func:`~rings_payload.recording.extension.check_global`); the first capture has no
+        (or a bad) ``core:datetime``; the data file is missing, is not a whole number of
+        samples, or does not match its SHA-512.
+    """
     meta_path = Path(meta_path)
     if not meta_path.name.endswith(".sigmf-meta"):
         raise RecordingError(f"{meta_path}: not a .sigmf-meta file")
@@ -234,9 +334,28 @@ _VERIFIED: set[tuple] = set()  # (path, size, mtime_ns, sha512) this process has
 
 
 def verify_sha512(data_path: Path, expected: str, meta_path: Path, cache: bool = True) -> None:
-    """Check a data file against its ``core:sha512``.  A file this process has already
-    verified and that is unchanged since (same size and modification time) is not read
-    again (``cache=False`` reads it anyway)."""
+    """Check a data file against its ``core:sha512``.
+
+    Parameters
+    ----------
+    data_path : Path
+        The ``.sigmf-data`` file.
+    expected : str
+        The SHA-512 it should have, hexadecimal (lower case, as ``hexdigest`` writes it).
+    meta_path : Path
+        The metadata that declares it (named in the message).
+    cache : bool
+        Skip a file this process has already verified against ``expected`` and that is
+        unchanged since (same resolved path, size and modification time in ns); False:
+        read it anyway.
+
+    Raises
+    ------
+    RecordingError
+        The file's SHA-512 differs (the file is corrupt or was replaced).
+    OSError
+        The file cannot be read.
+    """
     st = os.stat(data_path)
     key = (str(Path(data_path).resolve()), st.st_size, st.st_mtime_ns, expected)
     if cache and key in _VERIFIED:

@@ -147,7 +147,33 @@ _NS_PER_S = 10**9
 
 # ----------------------------------------------------------------------------- inputs
 def station_code(station_id: str, where: str) -> str:
-    """The two-character VDIF station ID of ``rings:station_id`` (module docstring)."""
+    """The two-character VDIF station ID of ``rings:station_id`` (module docstring).
+
+    Parameters
+    ----------
+    station_id : str
+        The recording's ``rings:station_id``.
+    where : str
+        What the error message names as the place (the metadata file).
+
+    Returns
+    -------
+    str
+        The first and the last ASCII letter or digit of ``station_id``, upper-cased (one
+        such character: used twice).
+
+    Raises
+    ------
+    RecordingError
+        ``station_id`` has no ASCII letter or digit.
+
+    Examples
+    --------
+    >>> station_code("GEO-W", "x.sigmf-meta")
+    'GW'
+    >>> station_code("s", "x.sigmf-meta")
+    'SS'
+    """
     chars = [c for c in station_id if c.isascii() and c.isalnum()]
     if not chars:
         raise RecordingError(f"{where}: rings:station_id = {station_id!r}: no ASCII letter or "
@@ -156,6 +182,7 @@ def station_code(station_id: str, where: str) -> str:
 
 
 def _expand(inputs) -> list[Path]:
+    """The ``.sigmf-meta`` paths of the inputs, collections replaced by their recordings."""
     paths = []
     for p in inputs:
         p = Path(p)
@@ -165,6 +192,8 @@ def _expand(inputs) -> list[Path]:
 
 @dataclass
 class _Thread:
+    """One VDIF thread being written: its recording, thread ID, runs and quantiser."""
+
     rec: Recording
     thread_id: int
     runs: list  # (file sample, stream sample n, count), sorted, merged, non-overlapping

@@ -108,7 +108,38 @@ class Quantiser:
 
     @classmethod
     def choose(cls, rec: Recording, bits: int) -> Quantiser:
-        """The conversion for ``rec`` at ``bits``, from the RMS of its first samples."""
+        """The conversion for ``rec`` at ``bits``, from the RMS of its first samples.
+
+        Parameters
+        ----------
+        rec : Recording
+            The recording of the thread.
+        bits : int
+            Bits per VDIF sample component: 8, 4 or 2.
+
+        Returns
+        -------
+        Quantiser
+
+        Raises
+        ------
+        RecordingError
+            A sample among the first :data:`RMS_SAMPLES` is not finite.
+
+        Notes
+        -----
+        ``rms = sqrt(mean(x^2))`` over both components of the first
+        ``min(RMS_SAMPLES, n_samples)`` samples (0 for an empty recording).  For ``ci16_le``
+        and ``ci8`` (``src_bits`` 16 or 8): 2 bits take ``threshold = max(1, floor(rms +
+        0.5))`` counts; 8 and 4 bits take ``shift = round(log2(rms / target))`` (Python's
+        ``round``: ties to even; 0 where ``rms`` is 0), clamped to ``[0, src_bits -
+        bits]``, with ``target`` 35.5 (8 bits) or 2.95 (4 bits).  Every other datatype
+        takes the float path, ``scale = target / rms`` (1 where ``rms`` is 0; ``target`` 1
+        for 2 bits, with ``threshold = 1``): besides ``cf32_le`` that includes the integer
+        types ``ci32_le`` and ``cu16_le`` of
+        :data:`~rings_payload.recording.format.DATATYPES`, which are then scaled as
+        floats (``cu16_le``'s offset included).
+        """
         n = min(RMS_SAMPLES, rec.n_samples)
         head = np.asarray(rec.read(0, n), dtype=np.float64)
         if not np.all(np.isfinite(head)):
@@ -149,13 +180,45 @@ class Quantiser:
         return c.astype(np.uint8)
 
     def summary(self) -> dict:
+        """``datatype``, ``rms``, ``shift``, ``threshold`` and ``scale`` (None where unused),
+        as the exporter's summary lists them per thread."""
         return {"datatype": self.datatype, "rms": self.rms, "shift": self.shift,
                 "threshold": self.threshold, "scale": self.scale}
 
 
 def pack_payload(codes: np.ndarray, bits: int) -> np.ndarray:
-    """Pack codes (components in time order, I before Q) into bytes, first code in the least
-    significant bits (VDIF: LSB first in little-endian words, so byte by byte too)."""
+    """Pack codes into bytes, the first code in the least significant bits.
+
+    VDIF packs from the least significant bit of each little-endian 32-bit word, which is
+    the same as packing byte by byte from the least significant bit.
+
+    Parameters
+    ----------
+    codes : ndarray
+        VDIF codes (``0 .. 2**bits - 1``), components in time order, I before Q; their
+        number must be a multiple of ``8 // bits``.
+    bits : int
+        Bits per code: 8, 4 or 2.
+
+    Returns
+    -------
+    ndarray of uint8
+        ``codes.size * bits // 8`` bytes; byte ``i`` holds codes ``i p .. i p + p - 1``
+        (``p = 8 // bits``), code ``i p + l`` in bits ``l bits .. (l + 1) bits - 1``.
+
+    Raises
+    ------
+    ValueError
+        The number of codes is not a multiple of ``8 // bits``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pack_payload(np.array([1, 2, 3, 0]), 2)
+    array([57], dtype=uint8)
+    >>> pack_payload(np.array([0xA, 0x5]), 4)
+    array([90], dtype=uint8)
+    """
     per_byte = 8 // bits
     c = codes.reshape(-1, per_byte).astype(np.uint8)
     shifts = (np.arange(per_byte, dtype=np.uint8) * bits).astype(np.uint8)

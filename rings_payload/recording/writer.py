@@ -20,7 +20,34 @@ from rings_payload.util.atomic import _UMASK, refuse_existing, write_text_atomic
 
 
 class RecordingWriter:
-    """Stream samples into a SigMF recording; call :meth:`finish` with the metadata."""
+    """Stream samples into a SigMF recording; call :meth:`finish` with the metadata.
+
+    The samples go to a temporary file beside ``NAME.sigmf-data`` (hashed on the way);
+    :meth:`finish` renames it and writes ``NAME.sigmf-meta``, :meth:`abort` discards it.
+
+    Parameters
+    ----------
+    base : str or Path
+        The recording's path without suffix (``DIR/NAME``); ``DIR`` is created if missing.
+    datatype : str
+        ``core:datatype``, one of :data:`~rings_payload.recording.format.DATATYPES`.
+    force : bool
+        Overwrite an existing recording of that name.
+
+    Raises
+    ------
+    RecordingError
+        ``datatype`` is not accepted.
+    OutputExistsError
+        The data or metadata file exists and ``force`` is false.
+
+    Attributes
+    ----------
+    data_path, meta_path : Path
+        The files :meth:`finish` writes.
+    samples_written : int
+        Complex samples written so far (the next one's ``core:sample_start``).
+    """
 
     def __init__(self, base: str | Path, datatype: str, force: bool = False):
         if datatype not in DATATYPES:
@@ -39,7 +66,21 @@ class RecordingWriter:
         self.samples_written = 0
 
     def write(self, block: np.ndarray) -> None:
-        """Append samples: interleaved integers for ``ci*``, complex for ``cf32_le``."""
+        """Append samples: interleaved components for ``ci*``/``cu*``, complex for ``cf32_le``.
+
+        Parameters
+        ----------
+        block : ndarray
+            For an integer datatype: the components ``I0, Q0, I1, Q1, ...`` (any shape,
+            flattened in C order), already integers in range; for ``cf32_le``: complex
+            samples (stored as little-endian float32 pairs).
+
+        Notes
+        -----
+        The cast to the file's component type is numpy's ``astype``: no rounding and no
+        clipping (floats are truncated toward zero, out-of-range integers wrap), so the
+        caller quantises first.
+        """
         if self.datatype == "cf32_le":
             raw = np.ascontiguousarray(block, dtype=np.complex64).view(np.float32).astype("<f4")
         else:
@@ -50,6 +91,31 @@ class RecordingWriter:
         self.samples_written += raw.size // self._ncomp
 
     def finish(self, global_fields: dict, captures: list, annotations: list) -> Path:
+        """Complete the recording: the data file renamed into place, the metadata written.
+
+        Parameters
+        ----------
+        global_fields : dict
+            The ``global`` fields besides ``core:datatype``, ``core:version``,
+            ``core:sha512`` and ``core:num_channels`` (1), which the writer sets; a key
+            given here replaces the writer's.
+        captures, annotations : list of dict
+            The SigMF ``captures`` and ``annotations``, sorted by ``core:sample_start``.
+
+        Returns
+        -------
+        Path
+            The ``.sigmf-meta`` file.
+
+        Raises
+        ------
+        RecordingError
+            The metadata fails the SigMF schema check
+            (:func:`~rings_payload.recording.format.validate_meta`); the partial data file
+            is discarded.
+        OutputExistsError
+            The metadata file appeared meanwhile and ``force`` is false.
+        """
         self._fh.close()
         meta = {
             "global": {
