@@ -117,6 +117,7 @@ def test_measured_terms_agree_with_their_predictions():
     assert s["od"]["delay"].std < 1e-3 * s["od"]["theta_as_delay"].std
 
 
+@pytest.mark.dask
 def test_dask_local_cluster_gives_the_serial_numbers():
     sc = _short()
     tasks = mc.tasks(sc, 2, 3, ("snr", "od"))

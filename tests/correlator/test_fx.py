@@ -82,6 +82,7 @@ def test_fx_cli_writes_the_visibilities(tmp_path):
     assert r.exit_code == 2 and "accepted: tlm, t100k" in r.output
 
 
+@pytest.mark.dask
 def test_fx_on_a_dask_local_cluster_gives_the_serial_numbers(tmp_path):
     """A long correlation split into chunks of accumulation periods on 2 workers: the
     visibilities and the fit are bit-identical to the serial run."""

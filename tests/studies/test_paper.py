@@ -17,6 +17,8 @@ from rings_payload.geometry.target import l1_fraction
 from rings_payload.geometry.timebase import parse_utc
 from rings_payload.studies import paper
 
+pytestmark = pytest.mark.paper
+
 
 @pytest.fixture(scope="module")
 def epoch22():
