@@ -16,7 +16,20 @@ from rings_payload.errors import RingsError
 
 @contextlib.contextmanager
 def de421():
-    """Yield ``(timescale, ephemeris)``; the kernel file is closed afterwards."""
+    """Yield ``(timescale, ephemeris)``; the kernel file is closed afterwards.
+
+    Yields
+    ------
+    ts : skyfield.timelib.Timescale
+        Skyfield's built-in timescale (its own leap-second and Delta T tables).
+    eph : skyfield.jpllib.SpiceKernel
+        DE421 from the installed ``skyfield-data`` package, opened offline.
+
+    Raises
+    ------
+    RingsError
+        The kernel cannot be opened (a broken installation).
+    """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # the unused finals file's expiry
         import skyfield_data
@@ -37,7 +50,28 @@ def de421():
 
 
 def skyfield_time(ts, epoch, offsets_s):
-    """Skyfield times for ``epoch`` (UTC ``datetime64``) plus ``offsets_s`` seconds."""
+    """Skyfield times for ``epoch`` (UTC ``datetime64``) plus ``offsets_s`` seconds.
+
+    Parameters
+    ----------
+    ts : skyfield.timelib.Timescale
+        The timescale of :func:`de421`.
+    epoch : numpy.datetime64
+        The scenario epoch (UTC).
+    offsets_s : float or array_like
+        Seconds after ``epoch``.
+
+    Returns
+    -------
+    skyfield.timelib.Time
+        ``ts.utc(Y, M, D, 0, 0, s)`` with ``s`` the epoch's seconds since its UTC midnight
+        plus ``offsets_s`` (Skyfield carries seconds beyond 86400 into later days).
+
+    Notes
+    -----
+    The offsets are added to the UTC seconds of the epoch's day, so the span is assumed to
+    hold no leap second (as in :mod:`rings_payload.geometry.timebase`).
+    """
     import numpy as np
 
     ns = int(epoch.astype("datetime64[ns]").astype(np.int64))
