@@ -30,6 +30,28 @@ SAFE_SIGMAS = 5.0
 
 @dataclass
 class LadderStage:
+    """One stage of the ambiguity ladder: one tone resolved against the reference tone.
+
+    Attributes
+    ----------
+    spacing_hz : float
+        ``|f_k - f_ref|`` of the stage's tone.
+    ambiguity_s : float
+        ``1 / spacing_hz``: the delay ambiguity of the stage's phase.
+    margin_sigmas : float
+        Half the ambiguity over the 1-sigma of the estimate the stage starts from (the
+        a-priori sigma for the first stage, the previous stage's sigma after); ``inf``
+        where that sigma is 0.
+    safe : bool
+        ``margin_sigmas >= SAFE_SIGMAS`` (5): the integer chosen is right unless the
+        previous estimate is off by more than 5 sigma.
+    delay_s : float
+        The stage's delay estimate, with its integer cycle resolved.
+    sigma_s : float
+        Its formal 1-sigma from the tone's own phase variance alone (the diagonal of the
+        covariance), ``sqrt(var_k) / (2 pi |f_k - f_ref| g)``.
+    """
+
     spacing_hz: float
     ambiguity_s: float
     margin_sigmas: float  # half the ambiguity spacing / previous sigma
@@ -40,6 +62,24 @@ class LadderStage:
 
 @dataclass
 class DelaySolution:
+    """The group delay with its ladder.
+
+    Attributes
+    ----------
+    delay_s : float
+        The group delay: the generalised least-squares fit over every tone, s.
+    sigma_s : float
+        Its formal 1-sigma from the phase covariance (no clock term), s.
+    cycles : ndarray
+        Per tone, the integer cycles added to its relative phase ``dd_k`` (0 for the
+        reference tone): ``dd_k + 2 pi cycles[k]`` is the unwrapped phase.
+    stages : list of LadderStage
+        The ladder, narrowest spacing first.
+    phase_delay_s, phase_delay_sigma_s : float or None
+        The carrier phase delay of the reference tone, where the group delay pins its
+        cycle (None otherwise).
+    """
+
     delay_s: float
     sigma_s: float
     cycles: np.ndarray  # integer cycles added to each tone's D_k
@@ -49,6 +89,7 @@ class DelaySolution:
 
     @property
     def all_safe(self) -> bool:
+        """True where every stage of the ladder is safe (no stage: True)."""
         return all(s.safe for s in self.stages)
 
 
@@ -56,11 +97,50 @@ def solve_group_delay(freqs_hz, dd_rad, cov_rad2, tau_apriori_s: float,
                       sigma_apriori_s: float, g: float = 1.0, ref: int = 0,
                       d_ref_rad: float | None = None,
                       var_ref_rad2: float | None = None) -> DelaySolution:
-    """Group delay from ``dd_rad[k]`` = the differential (station 1 minus station 2) phase of
-    tone ``k`` relative to the reference tone ``ref`` (``dd_rad[ref] = 0``), with covariance
-    ``cov_rad2`` over the tones ``k != ref`` (in index order).  ``d_ref_rad`` and
-    ``var_ref_rad2`` (the reference tone's own differential phase) give the carrier phase
-    delay when the group delay pins its cycle."""
+    """Group delay from per-tone differential phases, by the ambiguity ladder and GLS.
+
+    Parameters
+    ----------
+    freqs_hz : array_like
+        Sky frequency of each tone.
+    dd_rad : array_like
+        ``dd_rad[k]``: the differential (station 1 minus station 2) phase of tone ``k``
+        relative to the reference tone, modulo 2 pi; ``dd_rad[ref]`` is not used (0).
+    cov_rad2 : array_like
+        Covariance of ``dd_rad`` over the tones ``k != ref``, in index order (rad^2).
+    tau_apriori_s : float
+        The a-priori differential delay ``t1 - t2'``, s.
+    sigma_apriori_s : float
+        Its 1-sigma, s: sets the first stage's margin.
+    g : float
+        ``1 - d tau_2 / dt`` at station 2's epoch (module docstring).
+    ref : int
+        Index of the reference tone.
+    d_ref_rad, var_ref_rad2 : float, optional
+        The reference tone's own differential phase ``D_ref`` and its variance: with them
+        the carrier phase delay is resolved where the group delay pins its cycle.
+
+    Returns
+    -------
+    DelaySolution
+
+    Notes
+    -----
+    The model (module docstring) is ``dd_k = 2 pi (f_k - f_ref) g (tau_apriori - tau) +
+    2 pi n_k``, ``tau`` the differential delay ``t1 - t2`` to estimate.  Each tone gives
+    ``tau = tau_apriori - (dd_k + 2 pi n) / (2 pi (f_k - f_ref) g)`` for an integer ``n``.
+    The stages take the tones in increasing ``|f_k - f_ref|``; each chooses ``n`` nearest
+    to the previous estimate (the a-priori delay first), and its estimate and sigma become
+    the next stage's start.  The final delay is the generalised least-squares slope
+    ``beta = x^T C^-1 u / x^T C^-1 x`` of ``u_k = dd_k + 2 pi cycles[k]`` against ``x_k
+    = f_k - f_ref``, ``tau = tau_apriori - beta / (2 pi g)``, with
+    ``sigma = (x^T C^-1 x)^(-1/2) / (2 pi g)``.  The stages serve only to choose the
+    integers; their own delays are reported, not combined.
+
+    The phase delay: where ``0.5 / |f_ref| >= 5 sigma``, ``tau_ph = tau_apriori - (D_ref + 2
+    pi n) / (2 pi f_ref g)`` with ``n`` nearest to the group delay, and sigma
+    ``sqrt(var_ref_rad2) / (2 pi f_ref g)``.  It is skipped without ``d_ref_rad``.
+    """
     f = np.asarray(freqs_hz, dtype=float)
     dd = np.asarray(dd_rad, dtype=float)
     others = [k for k in range(f.size) if k != ref]

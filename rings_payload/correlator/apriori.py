@@ -20,6 +20,39 @@ from rings_payload.geometry.target import TabulatedTarget
 
 
 class GroundModel:
+    """The ground's a-priori geometry of a baseline, from the recordings' metadata only.
+
+    Parameters
+    ----------
+    metas : list of dict
+        The SigMF ``global`` objects of one recording per station, the reference station
+        (station 1) first; ``rings:ephemeris`` is read from each, ``rings:target_apriori``
+        from the first.
+    t_lo_s, t_hi_s : float
+        The span of reception times the delay models cover, s from the epoch.
+
+    Attributes
+    ----------
+    eph : list of TableEphemeris
+        Each station's orbit as the ground knows it (Hermite interpolation of the table).
+    prior : TabulatedTarget
+        The a-priori target trajectory, at emission times.
+    prior_direction_sigma_rad, prior_range_sigma_m : float
+        The prior's 1-sigma errors as the metadata declares them (0 where absent).
+    od_sigma_m : list of float
+        Each station's declared 1-sigma 3-D orbit error (``rings:ephemeris.sigma_m``).
+    delay : list of DelayPolynomial
+        Per station ``j``: ``dtau_j(t) = tau_j(t) - tau_ref``, the light time from the
+        prior target to station ``j`` for a reception at true time ``t``, relative to the
+        common reference ``tau_ref`` (station 1 receiving at ``t = 0``,
+        :meth:`~rings_payload.geometry.lighttime.DelayReference.at`).
+
+    Notes
+    -----
+    The models are functions of *true* reception time (the ephemerides' time); a station
+    time ``T`` is converted first with the station's clock estimate, ``t = T - x_hat(T)``.
+    """
+
     def __init__(self, metas: list[dict], t_lo_s: float, t_hi_s: float):
         """``metas``: the global objects of one recording per station, reference first."""
         self.eph = []
@@ -39,8 +72,26 @@ class GroundModel:
         ]
 
     def t2_of(self, t1_s):
-        """Station-2 reception time of the wavefront station 1 received at ``t1_s`` (a float,
-        or an array of them)."""
+        """Station-2 reception time of the wavefront station 1 received at ``t1_s``.
+
+        Parameters
+        ----------
+        t1_s : float or array_like
+            True reception times at station 1, s from the epoch.
+
+        Returns
+        -------
+        float or ndarray
+            ``t2'`` with ``t2' - dtau_2(t2') = t1 - dtau_1(t1)`` (the same a-priori
+            emission time), a float for a scalar ``t1_s``, else an array of its shape.
+
+        Notes
+        -----
+        Fixed-point iteration ``u <- dtau_2(t1 + u) - dtau_1(t1)`` from ``u = 0``, 5 steps
+        (:func:`~rings_payload.geometry.delaypoly.reception_times`); it contracts by
+        ``|d dtau_2 / dt|`` (~1e-5) per step.  ``t1 - t2'`` is the a-priori differential
+        delay.
+        """
         t = np.ascontiguousarray(np.atleast_1d(np.asarray(t1_s, dtype=float)).ravel())
         a, b = self.delay
         out = np.empty(t.size)
@@ -49,13 +100,58 @@ class GroundModel:
         return float(out[0]) if np.ndim(t1_s) == 0 else out.reshape(np.shape(t1_s))
 
     def delay_rate(self, j: int, t_s: float) -> float:
+        """Rate of station ``j``'s a-priori delay, ``d dtau_j / dt`` at true time ``t_s``.
+
+        Parameters
+        ----------
+        j : int
+            Station index (0: the reference station).
+        t_s : float
+            True reception time, s from the epoch.
+
+        Returns
+        -------
+        float
+            s/s: the light time's rate of change (the target's range rate seen from the
+            station, over c).
+        """
         return float(self.delay[j](t_s, deriv=1)[0])
 
     def baseline_m(self, t_s: float) -> float:
+        """The a-priori baseline length ``|X_2(t) - X_1(t)|``, m.
+
+        Parameters
+        ----------
+        t_s : float
+            Time of both positions (the same instant, not the wavefront-aligned pair).
+
+        Returns
+        -------
+        float
+        """
         return float(np.linalg.norm(self.eph[1].position_m(t_s) - self.eph[0].position_m(t_s)))
 
     def apriori_delay_sigma_s(self, t_s: float) -> float:
-        """1-sigma of the a-priori differential delay (prior direction and OD errors)."""
+        """1-sigma of the a-priori differential delay (prior direction and OD errors).
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the baseline (:meth:`baseline_m`).
+
+        Returns
+        -------
+        float
+            ``sqrt((B sigma_dir)^2 + sigma_od,1^2 + sigma_od,2^2) / c``, s.
+
+        Notes
+        -----
+        Each station's whole 3-D orbit sigma counts as range error (not only its
+        line-of-sight part), and a direction error ``sigma_dir`` moves the differential
+        range by up to ``B sigma_dir``; the prior's range error is not included.  The
+        tone correlator seeds the ambiguity ladder with it
+        (:func:`~rings_payload.correlator.ambiguity.solve_group_delay`).
+        """
         b = self.baseline_m(t_s)
         var = (b * self.prior_direction_sigma_rad) ** 2 + sum(s * s for s in self.od_sigma_m)
         return float(np.sqrt(var)) / C_M_PER_S

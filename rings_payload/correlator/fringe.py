@@ -34,10 +34,32 @@ UPSAMPLE = 16  # lag-function interpolation factor of the fringe search
 
 
 def lag_peak(vm: np.ndarray, fs: float):
-    """Residual delay ``tau_r`` maximising ``|sum_f V(f) e^{-2 pi j f tau}|`` of the spectrum
-    ``vm`` (FFT order; or of each row of a 2-D ``vm``): the lag function (spectrum
-    zero-padded at its ends, 16x interpolated) peaks at ``-tau_r``; parabolic interpolation
-    between its samples."""
+    """Residual delay ``tau_r`` maximising ``|sum_f V(f) e^{-2 pi j f tau}|`` of a spectrum.
+
+    The matched-filter delay estimator for ``V(f) ~ e^{+2 pi j f tau_r}``.
+
+    Parameters
+    ----------
+    vm : ndarray of complex
+        A cross spectrum of ``N`` bins in FFT order (bin ``k`` at ``k f_s / N``, negative
+        frequencies in the upper half), or one per row of a 2-D array.
+    fs : float
+        The sample rate the spectrum spans, Hz.
+
+    Returns
+    -------
+    float or ndarray
+        ``tau_r`` in s (one per row for a 2-D ``vm``), within ``+/- N / (2 f_s)``.
+
+    Notes
+    -----
+    The spectrum is zero-padded in its middle (between the positive and the negative
+    frequencies) to ``16 N`` bins and inverse transformed: the lag function, sampled every
+    ``1 / (16 f_s)``, whose modulus peaks at lag ``-tau_r``.  The peak sample ``q`` is
+    refined by the parabola through it and its two neighbours, ``delta = (a - c) / (2 (a -
+    2 b + c))`` (0 where the denominator is 0), and ``tau_r = -(q' + delta) / (16 f_s)``
+    with ``q'`` the signed lag index.
+    """
     v = np.atleast_2d(vm)
     n = v.shape[1]
     P = np.zeros((v.shape[0], UPSAMPLE * n), dtype=np.complex128)
@@ -55,10 +77,37 @@ def lag_peak(vm: np.ndarray, fs: float):
 
 
 def fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, dt_ap: float):
-    """``(tau_r, rate_hz, sigma_s, Vm)``: the residual delay and fringe rate of the
-    visibilities ``V`` (``(n_ap, N)``, FFT order; ``lags`` their coarse lag spectra, ``(n_lag,
-    n_ap)``; ``times`` the AP centres), the delay's formal sigma and the rate-stopped mean
-    spectrum.
+    """Residual delay and fringe rate of accumulated visibilities (DiFX-style fringe fit).
+
+    Parameters
+    ----------
+    V : ndarray of complex64
+        ``(n_ap, N)`` mean cross spectra per AP, FFT order.
+    lags : ndarray of complex64
+        ``(n_lag, n_ap)`` coarse lag spectra of the APs (inverse FFT of ``V`` with adjacent
+        bins summed, :mod:`rings_payload.correlator.fx`).
+    times : ndarray
+        ``(n_ap,)`` AP centres, s (station 1's true time).
+    fs : float
+        Sample rate, Hz.
+    dt_ap : float
+        AP length, s: the spacing the coarse rate search assumes between consecutive APs.
+
+    Returns
+    -------
+    tau_r : float
+        Residual delay, s: station 2's signal late by ``tau_r`` relative to the model
+        (``V(f) ~ e^{+2 pi j f tau_r}``).
+    rate_hz : float
+        Fringe rate, Hz (``V_a ~ e^{+2 pi j rate t_a}``).
+    sigma_s : float
+        Formal 1-sigma of ``tau_r``.
+    Vm : ndarray of complex128
+        ``(N,)`` the mean over APs of ``V`` stopped at ``rate_hz`` about ``mean(times)``.
+
+    Notes
+    -----
+    Steps:
 
     1. Coarse delay and rate together (DiFX-style fringe search): the lag spectra of the
        coarse spectra (one per AP, single precision: only the peak is used), Fourier
@@ -72,7 +121,14 @@ def fringe_fit(V: np.ndarray, lags: np.ndarray, times: np.ndarray, fs: float, dt
     3. The APs stopped at the fine rate and averaged in those groups (``Vg``, the only full
        pass over ``V``); ``tau_r``: the lag peak (:func:`lag_peak`) of their mean weighted
        by their sizes (= the mean over APs); the formal sigma: the scatter of the groups'
-       own lag peaks divided by ``sqrt(G)``."""
+       own lag peaks divided by ``sqrt(G)``.
+
+    ``G = min(GROUPS, n_ap // 2)`` groups of consecutive APs (``numpy.array_split``), so at
+    least 4 APs are needed for 2 groups and a finite sigma (:func:`.fx.fx_correlate`
+    refuses fewer).  The coarse search treats the columns of ``lags`` as evenly spaced by
+    ``dt_ap`` (true only where no AP between the first and the last was dropped); the
+    fine rate and the stopping use ``times``.
+    """
     n_ap, n = V.shape
     m = sfft.next_fast_len(2 * n_ap)  # rate grid 2x oversampled (a length pocketfft does fast)
     nb = max(1, min(lags.shape[0], GRID_BYTES // (8 * m)))  # lags per block of the grid

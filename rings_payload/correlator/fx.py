@@ -19,8 +19,8 @@ clock estimate):
 2. **Delay alignment** (per segment, as DiFX evaluates its delay model per FFT): the
    a-priori wavefront that reaches station 1 at the segment centre ``t1c`` reaches station 2
    at ``t2c = t2(t1c)``; its sample position in station 2's stream is ``c2``; station 2's
-   segment starts at the integer part of ``c2 - (N - 1)/2``, and the fractional part
-   ``delta`` (samples) is corrected after the FFT:
+   segment starts at the integer ``G2`` nearest to ``c2 - (N - 1)/2``, and the remainder
+   ``delta = c2 - (N - 1)/2 - G2`` (samples, in [-1/2, 1/2]) is corrected after the FFT:
    ``Z2(f) <- Z2(f) exp(+2 pi j f delta / f_s)`` (``x(n + delta) <-> X(f) e^{+2 pi j f delta}``).
 3. **Cross power spectrum**: ``V(f) = Z1(f) conj(Z2(f))`` averaged over the AP's segments
    (``V_a``, one row per AP, summed in double precision and kept in single, written to
@@ -44,7 +44,7 @@ skipped, APs with none left too.  Memory: a chunk holds its APs' samples as reco
 (``aps_per_task x S x N`` per station) and their sums in double precision; the result holds
 ``n_ap x N`` single-precision visibilities (8 bytes each, as DiFX writes them).
 
-Validated (tests/test_fx.py) with the fast receiver, a 100 kHz channel and ~20 ksym/s
+Validated (tests/correlator/test_fx.py) with the fast receiver, a 100 kHz channel and ~20 ksym/s
 telemetry: noiseless, the residual is recovered to a few ns out of ~160 ns; with noise the
 scatter over sessions matches the formal sigma.
 """
@@ -186,6 +186,7 @@ def _segment_plan(su, r1, r2, n: int, segs: np.ndarray):
 
 
 def _pick(rs, tone):
+    """Index of the channel named ``tone`` in the recording set (None: the first)."""
     names = rs.tone_names
     if tone is None:
         return 0
@@ -197,7 +198,25 @@ def _pick(rs, tone):
 
 def work_samples(inputs, tone: str | None = None, ap_s: float = 0.05,
                  fft_len: int = 1024) -> int:
-    """The station-1 samples :func:`fx_correlate` goes through (its progress total)."""
+    """The station-1 samples :func:`fx_correlate` goes through (its progress total).
+
+    Parameters
+    ----------
+    inputs : list
+        As for :func:`fx_correlate`.
+    tone : str, optional
+        The channel (default: the first).
+    ap_s : float
+        Accumulation period, s.
+    fft_len : int
+        FFT length ``N``.
+
+    Returns
+    -------
+    int
+        ``n_ap S N``: whole APs of ``S`` segments of ``N`` samples, the last AP counted
+        whole (it may run past the end of the file).
+    """
     rs = gather(inputs)
     r1 = rs.recs[(0, _pick(rs, tone))]
     n, S = _lengths(r1.sample_rate_hz, ap_s, fft_len)
@@ -273,15 +292,48 @@ class _Shared:
     acc: np.ndarray | None = None
 
     def accumulator(self, rows: int, n: int) -> np.ndarray:
-        """A zeroed float64 ``(rows, 2, n)`` cross-spectrum accumulator (real, imaginary),
-        the same memory for every chunk (it stays in cache; :func:`_finish_aps` zeroes it
-        again)."""
+        """A zeroed float64 cross-spectrum accumulator, the same memory for every chunk.
+
+        Parameters
+        ----------
+        rows : int
+            APs of the chunk.
+        n : int
+            FFT length.
+
+        Returns
+        -------
+        ndarray
+            ``(rows, 2, n)`` float64, real and imaginary parts apart; a view of the kept
+            buffer (reallocated when too small or of another ``n``), which stays in cache
+            and which :func:`_finish_aps` zeroes again.
+        """
         if self.acc is None or self.acc.shape[0] < rows or self.acc.shape[2] != n:
             self.acc = np.zeros((rows, 2, n))
         return self.acc[:rows]
 
     def read(self, j: int, rec, start: int, count: int) -> tuple[np.ndarray, int]:
-        """``(components, start)`` of samples ``start .. + count`` of station ``j``."""
+        """Read samples of station ``j`` into its reusable buffer.
+
+        Parameters
+        ----------
+        j : int
+            Station index (0 or 1): which buffer.
+        rec : Recording
+            That station's recording.
+        start : int
+            First file sample.
+        count : int
+            Number of samples.
+
+        Returns
+        -------
+        tuple
+            ``(components, start)``: the interleaved components of samples ``start ..
+            start+count-1`` (fewer at the end of the file), a view of the buffer (grown by
+            an eighth beyond the need when too small), and ``start``, as
+            :func:`~rings_payload.correlator.rotation.anchored` takes ``raw``.
+        """
         dt, nc = DATATYPES[rec.datatype]
         if self.bufs[j] is None or self.bufs[j].size < nc * count or self.bufs[j].dtype != dt:
             self.bufs[j] = np.empty(nc * count + (nc * count) // 8, dtype=dt)
@@ -289,6 +341,7 @@ class _Shared:
 
 
 def _shared(su, k: int) -> _Shared:
+    """The :class:`_Shared` of channel ``k``: NCO models, tolerances, kinks, no buffers."""
     recs = (su.rs.recs[(0, k)], su.rs.recs[(1, k)])
     ncos = tuple(r.nco for r in recs)
     return _Shared(ncos, tuple(tolerance(r, su.gm.delay[j]) for j, r in enumerate(recs)),
@@ -319,13 +372,63 @@ def fx_correlate(inputs, tone: str | None = None, ap_s: float = 0.05, fft_len: i
                  clock_window_s: float | None = None, clock_order: int = 1,
                  scheduler: str | None = None, workers: int = 0,
                  aps_per_task: int | None = None, progress=None) -> FxResult:
-    """FX-correlate one channel in FFT segments of ``fft_len`` samples averaged over
-    accumulation periods of ``ap_s``; with ``workers > 0`` or a ``scheduler`` the APs are
-    computed on Dask in chunks of ``aps_per_task`` (same numbers as serial; default:
-    :data:`CHUNK_SAMPLES` per station serially, and on Dask about four tasks per worker,
-    each task paying for opening the recordings and fitting the clocks, but no smaller).
-    ``progress``: a callable told of the station-1 samples correlated (serially: after
-    every chunk; on Dask: when the results are in)."""
+    """FX-correlate one channel of the two stations (module docstring).
+
+    Parameters
+    ----------
+    inputs : list of str or Path
+        A ``.sigmf-collection``, a ``.sigmf`` archive or ``.sigmf-meta`` files of one
+        session (:func:`~rings_payload.correlator.pipeline.gather`; every channel,
+        noise sources included).
+    tone : str, optional
+        The channel to correlate, by ``rings:tone_name`` (default: the first in tone
+        order).
+    ap_s : float
+        Accumulation period wanted, s; the one used is ``S N / f_s`` with ``S =
+        max(1, round(ap_s f_s / N))`` segments.
+    fft_len : int
+        FFT length ``N``: a power of two, at least 16.
+    clock_window_s : float, optional
+        GNSS correction interval of the clock fits (None: the declared clock's best,
+        :func:`~rings_payload.correlator.pipeline.setup`).
+    clock_order : int
+        Degree of the clock polynomials.
+    scheduler : str, optional
+        Dask scheduler address; with it, or ``workers > 0``, the APs are computed on Dask.
+    workers : int
+        Local Dask workers (0 and no scheduler: serial).
+    aps_per_task : int, optional
+        APs per chunk (default: :data:`CHUNK_SAMPLES` per station serially; on Dask about
+        four tasks per worker, each task paying for opening the recordings and fitting the
+        clocks, but no smaller than the serial chunk).  The numbers do not depend on it.
+    progress : callable, optional
+        Told of the station-1 samples correlated (serially: after every chunk; on Dask:
+        when the results are in).
+
+    Returns
+    -------
+    FxResult
+        ``delay_s = t1 - t2' - tau_r`` at ``t1`` (the AP centre nearest the mean of the AP
+        centres, station 1's true time; ``t2' = t2(t1)`` a priori), its formal sigma, the
+        fringe fit and the visibilities of the APs that kept a segment.
+
+    Raises
+    ------
+    ValueError
+        ``fft_len`` is not a power of two of at least 16.
+    RecordingError
+        The recordings do not form a set
+        (:func:`~rings_payload.correlator.pipeline.gather`), ``tone`` is not recorded by
+        both stations, or fewer than 4 APs overlap in both stations.
+
+    Notes
+    -----
+    Station 1's segments are file samples ``s N .. s N + N - 1``, AP ``a`` holding
+    segments ``a S .. a S + S - 1`` (``ceil(floor(n_samples / N) / S)`` APs).  A segment
+    is used only where both stations hold all its samples without a gap.  The fringe SNR
+    is ``sum_f |Vm(f)| / sqrt(sum_f var_f)`` with ``var_f = (mean_a |V_a(f)|^2 -
+    |Vm(f)|^2) / n_ap``, the variance of the mean over APs per bin.
+    """
     if fft_len < 16 or fft_len & (fft_len - 1):
         raise ValueError(f"fft_len = {fft_len}; accepted: a power of two, at least 16")
     from rings_payload.util.parallel import map_tasks

@@ -14,6 +14,47 @@ from rings_payload.correlator.fringe import UPSAMPLE
 
 @dataclass
 class FxResult:
+    """The FX correlation of one channel (:func:`~rings_payload.correlator.fx.fx_correlate`).
+
+    Attributes
+    ----------
+    tone : str
+        The channel's ``rings:tone_name``.
+    freq_hz : float
+        Its sky frequency.
+    delay_s : float
+        Measured differential delay ``t1 - t2`` at ``t1_s`` (station 1's reception time
+        minus station 2's, of one wavefront): ``apriori_delay_s - residual_delay_s``.
+    sigma_s : float
+        Its formal 1-sigma (scatter over AP groups, :func:`.fringe.fringe_fit`).
+    apriori_delay_s : float
+        ``t1 - t2'``, the a-priori model's differential delay at ``t1_s``.
+    residual_delay_s : float
+        ``tau_r``: station 2's signal late by this relative to the model.
+    residual_rate_hz : float
+        Fringe rate of the visibilities, Hz.
+    t1_s : float
+        The epoch: the AP centre nearest the mean of the AP centres, station 1's true
+        time, s.
+    n_ap : int
+        APs kept (those with at least one valid segment).
+    ap_s : float
+        AP length used, ``S N / f_s``, s.
+    fft_len : int
+        ``N``.
+    segments_per_ap : int
+        ``S``.
+    freqs_hz : ndarray
+        ``(N,)`` bin frequencies from the channel centre, ascending (``fftshift`` order).
+    ap_t1_s : ndarray
+        ``(n_ap,)`` AP centres, s.
+    vis_fft_order : ndarray of complex64
+        ``(n_ap, N)`` cross power spectra ``Z1 conj(Z2)``, FFT bin order (not the order of
+        ``freqs_hz``; :attr:`visibilities` is).
+    snr : float
+        Fringe SNR (:func:`~rings_payload.correlator.fx.fx_correlate`).
+    """
+
     tone: str
     freq_hz: float
     delay_s: float  # measured differential delay t1 - t2 at t1_s
@@ -37,6 +78,22 @@ class FxResult:
         return sfft.fftshift(self.vis_fft_order, axes=1)
 
     def summary(self, truth=None) -> dict:
+        """The result as the JSON summary prints it.
+
+        Parameters
+        ----------
+        truth : Truth, optional
+            The emulator's ``truth.h5`` (:class:`rings_payload.emulator.truth.Truth`): adds
+            ``delay_true_s`` (the true ``t1 - t2`` at ``t1_s``) and ``delay_error_s``.
+
+        Returns
+        -------
+        dict
+            Scalars only: ``mode`` (``"fx"``), ``tone``, ``freq_hz``, ``delay_s``,
+            ``delay_sigma_s``, ``apriori_delay_s``, ``residual_delay_s``,
+            ``residual_rate_hz``, ``t1_s``, ``n_ap``, ``ap_s``, ``fft_len``,
+            ``segments_per_ap``, ``fringe_snr``.
+        """
         d = {"mode": "fx", "tone": self.tone, "freq_hz": self.freq_hz,
              "delay_s": self.delay_s, "delay_sigma_s": self.sigma_s,
              "apriori_delay_s": self.apriori_delay_s,
@@ -50,9 +107,29 @@ class FxResult:
         return d
 
     def plot(self, path: Path, force: bool = False) -> Path:
-        """The fringe as a picture: the rate-stopped, delay-removed mean cross spectrum
-        (amplitude and phase against frequency: a flat phase is a fitted delay), the lag
-        function about its peak, and the AP phases against time."""
+        """The fringe as a picture.
+
+        Three panels: the rate-stopped, delay-removed mean cross spectrum (amplitude and
+        phase against frequency: a flat phase is a fitted delay), the lag function about
+        its peak (within 8 samples), and the AP phases against time.
+
+        Parameters
+        ----------
+        path : Path
+            The PNG to write.
+        force : bool
+            Overwrite an existing file.
+
+        Returns
+        -------
+        Path
+            ``path``.
+
+        Raises
+        ------
+        OutputExistsError
+            ``path`` exists and ``force`` is false.
+        """
         import matplotlib
 
         matplotlib.use("Agg")
@@ -94,6 +171,29 @@ class FxResult:
         return save_png(fig, path, force)
 
     def write(self, path: Path, force: bool = False) -> Path:
+        """Write the result as HDF5 (atomically).
+
+        Layout: root attribute ``summary_json`` (:meth:`summary`); group ``/fx`` with
+        datasets ``freqs_hz``, ``ap_t1_s`` and ``visibilities`` (``(n_ap, N)``, frequency
+        order) and attribute ``convention``.
+
+        Parameters
+        ----------
+        path : Path
+            The HDF5 file to write.
+        force : bool
+            Overwrite an existing file.
+
+        Returns
+        -------
+        Path
+            ``path``.
+
+        Raises
+        ------
+        OutputExistsError
+            ``path`` exists and ``force`` is false.
+        """
         import json
 
         import h5py

@@ -36,11 +36,47 @@ from rings_payload.recording.reader import Recording, open_recording
 
 
 def wrap(x):
+    """Phases wrapped to [-pi, pi): ``(x + pi) mod 2 pi - pi``.
+
+    Parameters
+    ----------
+    x : float or array_like
+        Phases, rad.
+
+    Returns
+    -------
+    ndarray
+        Same shape (a 0-d array for a scalar).
+
+    Examples
+    --------
+    >>> float(wrap(3 * np.pi / 2))
+    -1.5707963267948966
+    """
     return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
 
 
 @dataclass
 class RecordingSet:
+    """The recordings of one session that form a baseline (:func:`gather`).
+
+    Attributes
+    ----------
+    station_ids : list of str
+        The two stations, ordered by ``rings:station_index`` (station 1, the reference,
+        first).
+    tone_names : list of str
+        The tones both stations recorded, in ``rings:tone_index`` order of station 1
+        (index 0: the ladder's reference tone).
+    freqs_hz : list of float
+        Their sky frequencies (``rings:sky_freq_hz``), in the same order.
+    recs : dict
+        ``(station_index, tone_index) -> Recording``, indices into the lists above.
+    unpaired : list of dict
+        Channels only one station recorded, left out: ``station``, ``sky_freq_hz``,
+        ``recording``.
+    """
+
     station_ids: list[str]
     tone_names: list[str]
     freqs_hz: list[float]
@@ -49,8 +85,21 @@ class RecordingSet:
 
 
 def masked_spans(rec: Recording) -> list[list[float]]:
-    """Station-time spans ``[t_first_missing, t_next_present)`` the payload lost (gaps in
-    ``core:global_index`` between captures): the correlator masks them."""
+    """Station-time spans the payload lost, which the correlator masks.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording.
+
+    Returns
+    -------
+    list of list of float
+        ``[t_first_missing, t_next_present)`` per gap in ``core:global_index`` between
+        consecutive runs, s of station time; a leading span ``[start_s, start_s + g0 /
+        f_s)`` where the first run starts at ``g0 > 0``.  Losses after the last sample
+        are not listed (the file does not say how many samples there would have been).
+    """
     fs = rec.sample_rate_hz
     segs = rec.segments()
     if not segs:
@@ -65,10 +114,38 @@ def masked_spans(rec: Recording) -> list[list[float]]:
 
 def gather(inputs: list[str | Path], carriers_only: bool = False,
            verify_hash: bool = True) -> RecordingSet:
-    """Open a collection or explicit ``.sigmf-meta`` files and check they form one session;
-    ``carriers_only``: leave out noise-source channels (``rings:signal.kind = "noise"``),
-    which have no tone phase (the tone correlator's choice; FX takes every channel);
-    ``verify_hash=False``: the data files' SHA-512 is left to the caller."""
+    """Open recordings and check they form one baseline of one session.
+
+    Parameters
+    ----------
+    inputs : list of str or Path
+        ``.sigmf-collection`` files, ``.sigmf`` archives (extracted to a temporary folder)
+        and/or ``.sigmf-meta`` files.
+    carriers_only : bool
+        Leave out noise-source channels (``rings:signal.kind = "noise"``), which have no
+        tone phase (the tone correlator's choice; FX takes every channel).
+    verify_hash : bool
+        Check each data file's SHA-512 (False: left to the caller).
+
+    Returns
+    -------
+    RecordingSet
+
+    Raises
+    ------
+    RecordingError
+        No recordings; a recording does not open; only noise channels remain with
+        ``carriers_only``; the recordings come from different sessions
+        (``rings:session``) or from other than exactly 2 stations; a station has two
+        recordings of one sky frequency; fewer than 2 tones are recorded by both stations;
+        the sample rates differ.
+
+    Notes
+    -----
+    Recordings are matched across stations by ``rings:sky_freq_hz`` (exact equality).  A
+    tone only one station recorded is left out and reported (``unpaired``).  Station order
+    follows ``rings:station_index``, tone order station 1's ``rings:tone_index``.
+    """
     metas: list[Path] = []
     for p in inputs:
         p = Path(p)
@@ -134,6 +211,48 @@ def gather(inputs: list[str | Path], carriers_only: bool = False,
 
 @dataclass
 class CorrelationResult:
+    """The tone correlation of one session (:func:`correlate`).
+
+    Attributes
+    ----------
+    rs : RecordingSet
+        The recordings used.
+    t1_s, t2_s : float
+        The epochs: station 1's and station 2's (true) reception times of one a-priori
+        wavefront, symmetric about the centre of the recordings' overlap.
+    apriori_delay_s : float
+        ``t1_s - t2_s``, the a-priori differential delay.
+    apriori_sigma_s : float
+        Its 1-sigma (:meth:`.apriori.GroundModel.apriori_delay_sigma_s`, at least 1e-15).
+    g : float
+        ``1 - d dtau_2 / dt`` at ``t2_s`` (:mod:`.ambiguity`).
+    phases : dict
+        ``(station_index, tone_index) -> TonePhase``, station 1's at ``t1_s``, station 2's
+        at ``t2_s``.
+    diff_phase_rad : ndarray
+        Per tone, ``D_k = wrap(phase_1 - phase_2)`` (station 1 minus station 2).
+    diff_sigma_rad : ndarray
+        Their formal 1-sigma, ``sqrt(sigma_1^2 + sigma_2^2)``.
+    solution : DelaySolution
+        The group delay ``t1 - t2`` (and the phase delay where resolved).
+    theta_rad, theta_sigma_rad : float
+        The near-field angle between the baseline and the target
+        (:func:`~rings_payload.geometry.angle.solve_theta` at ``t1_s``) and its sigma from
+        the group delay's sigma alone (``|d theta / d delay| sigma_s``; the clock term is
+        not in it).
+    theta_plane_wave_rad : float
+        The paper's plane-wave inversion ``arccos(c delay / B)``, for comparison.
+    baseline_m : float
+        ``B = |X_2(t2) - X_1(t1)|`` of the angle solution's wavefront (the ground's
+        ephemerides), m.
+    clocks : list of ClockEstimate
+        The ground's clock estimates, per station.
+    clock_windows_s : list of float
+        The windows they were fitted over.
+    clock_sigma_s : float
+        Predicted differential residual clock error, s (not in ``solution.sigma_s``).
+    """
+
     rs: RecordingSet
     t1_s: float
     t2_s: float
@@ -153,6 +272,35 @@ class CorrelationResult:
     clock_sigma_s: float  # predicted differential residual clock error (not in delay_sigma_s)
 
     def summary(self, truth=None) -> dict:
+        """The result as the JSON summary (and ``result.h5``) carries it.
+
+        Parameters
+        ----------
+        truth : Truth, optional
+            The emulator's ``truth.h5`` (:class:`rings_payload.emulator.truth.Truth`), read
+            only to report errors: adds ``delay_true_s``, ``delay_error_s``,
+            ``theta_true_rad``, ``theta_error_rad`` (and ``phase_delay_error_s``),
+            ``clock_residual_s`` per station with ``clock_differential_residual_s``, and
+            per tone ``diff_phase_error_rad`` and ``crlb_rad``.
+
+        Returns
+        -------
+        dict
+            The delay and angle with their sigmas, the ladder, the clock estimates, per
+            tone the differential phases, SNRs (dB, ``snr_per_sample``) and residual rates
+            (Hz), and the data loss per channel.
+
+        Notes
+        -----
+        ``delay_sigma_total_s = hypot(delay_sigma_s, clock_sigma_s)``.
+        ``tone_phase_sigma_rad`` is the reference tone's ``diff_sigma_rad``.
+        ``tone_phase_crlb_rad`` is ``sqrt(sum_j 1 / (2 N_j SNR_j kappa_j))`` over the two
+        stations' reference-tone estimates; with ``truth`` it is replaced by the CRLB from
+        the true link budget (:meth:`~rings_payload.emulator.truth.Truth.crlb_phase_rad`).
+        ``clock_residual_s`` is the intercept at ``t_ev`` of the least-squares line through
+        ``x - x_hat`` over the reference tone's segment times (what the phase fit sees).
+        ``diff_phase_error_rad`` is ``wrap(D_k - 2 pi f_k g (apriori_delay_s - delay_true))``.
+        """
         s = self.solution
         d = {
             "session": self.rs.recs[(0, 0)].glob["rings:session"],
@@ -236,9 +384,26 @@ class CorrelationResult:
 
 @dataclass
 class Setup:
-    """What both correlators start from: the recording set, the ground's a-priori model built
-    from its metadata, each station's span of station time, its clock estimate from the 1PPS
-    comparisons (with the window fitted), and the predicted clock term of the delay."""
+    """What both correlators start from (:func:`setup`).
+
+    Attributes
+    ----------
+    rs : RecordingSet
+        The recording set.
+    gm : GroundModel
+        The ground's a-priori model, built from the metadata over the recordings' span
+        with 2 s to spare either side.
+    spans_s : list of tuple of float
+        Per station: station time of its reference-tone recording's first sample, and of
+        its last sample plus one sample period.
+    clocks : list of ClockEstimate
+        Per station, the clock fitted to its 1PPS comparisons.
+    windows_s : list of float
+        The windows they were fitted over.
+    clock_sigma_s : float
+        Predicted differential residual clock error, ``hypot`` of the stations'
+        (:func:`~rings_payload.correlator.clockfit.predicted_clock_sigma_s`).
+    """
 
     rs: RecordingSet
     gm: GroundModel
@@ -250,9 +415,40 @@ class Setup:
 
 def setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
           verify_hash: bool = True) -> Setup:
-    """Open and check the recordings (:func:`gather`), build the a-priori model and fit each
-    station's clock over ``clock_window_s`` (None: the preset's best window, capped at the
-    comparisons recorded) with a polynomial of ``clock_order``."""
+    """Open and check the recordings, build the a-priori model and fit the clocks.
+
+    Parameters
+    ----------
+    inputs : list of str or Path
+        As for :func:`gather`.
+    clock_window_s : float or None
+        GNSS correction interval, s (None or 0: the declared clock's best window,
+        :func:`~rings_payload.correlator.clockfit.clock_window_for`, capped at the
+        comparisons recorded, :func:`~rings_payload.correlator.clockfit.capped_window`).
+    clock_order : int
+        Degree of each clock polynomial.
+    carriers_only : bool
+        Leave out noise-source channels (:func:`gather`).
+    verify_hash : bool
+        Check the data files' SHA-512.
+
+    Returns
+    -------
+    Setup
+
+    Raises
+    ------
+    RecordingError
+        As :func:`gather`; a reference-tone recording holds no samples; a clock fit fails
+        (:func:`~rings_payload.correlator.clockfit.station_clock`).
+
+    Notes
+    -----
+    The session is the overlap of the two stations' spans, its centre the midpoint of the
+    overlap.  Each window is ``max(W, session)``: a window shorter than the overlap, even
+    one given as ``clock_window_s``, is widened to it.  The clocks are fitted about the
+    centre, from the reference tone's recording of each station.
+    """
     rs = gather(inputs, carriers_only, verify_hash)
     r0, r1 = rs.recs[(0, 0)], rs.recs[(1, 0)]
     fs = r0.sample_rate_hz
@@ -287,6 +483,8 @@ def _epochs(gm: GroundModel, centre: float) -> tuple[float, float]:
 def _estimate(su: Setup, centre: float, seg_s: float,
               sample_spans: list[tuple[int, int]] | None = None,
               progress=None) -> CorrelationResult:
+    """Tone phases at the epochs about ``centre``, the ladder, the group delay, the angle
+    (``sample_spans``: per station, the file samples to use)."""
     rs, gm = su.rs, su.gm
     t1, t2 = _epochs(gm, centre)
     for (t0, t_end), t in zip(su.spans_s, (t1, t2), strict=True):
@@ -332,26 +530,105 @@ def _estimate(su: Setup, centre: float, seg_s: float,
 def correlate(inputs: list[str | Path], seg_s: float = 0.1,
               clock_window_s: float | None = None, clock_order: int = 1,
               progress=None) -> CorrelationResult:
-    """Correlate one session.  ``clock_window_s``: the GNSS correction interval (None: the
-    one that minimises the predicted residual for the declared clock, see
-    :func:`~rings_payload.clocks.gnss.best_window_s`).  ``progress``: a callable told of
-    the samples read (:func:`work_samples` of them in all)."""
+    """Correlate one session in tone mode: differential delay and angle.
+
+    Parameters
+    ----------
+    inputs : list of str or Path
+        A ``.sigmf-collection``, ``.sigmf`` archives or ``.sigmf-meta`` files of one
+        session (noise-source channels are left out).
+    seg_s : float
+        Segment length of the tone estimator, s
+        (:func:`~rings_payload.correlator.tonephase.estimate_tone_phase`).
+    clock_window_s : float, optional
+        The GNSS correction interval (None: the one that minimises the predicted residual
+        for the declared clock, :func:`~rings_payload.clocks.gnss.best_window_s`; see
+        :func:`setup`).
+    clock_order : int
+        Degree of the clock polynomials.
+    progress : callable, optional
+        Told of the samples read (:func:`work_samples` of them in all).
+
+    Returns
+    -------
+    CorrelationResult
+
+    Raises
+    ------
+    RecordingError
+        The recordings do not form a baseline (:func:`gather`), do not overlap in
+        wavefront time, or hold too little valid data.
+
+    Notes
+    -----
+    The epochs ``t1`` (station 1) and ``t2'`` (station 2, the same a-priori wavefront)
+    satisfy ``t1 - t2' = tau_apriori`` and ``t1 + t2' = 2 centre``, the centre of the
+    recordings' overlap.  Per station and tone the residual phase is estimated at its
+    epoch; per tone ``D_k = wrap(phase_1,k - phase_2,k)``, and the ladder uses the phases
+    relative to tone 0 formed at each station before differencing,
+    ``dd_k = wrap(rel_1,k - rel_2,k)``, with covariance ``var_k delta_km + var_0``
+    (``var_k`` the sum of the two stations' ``sigma_rad^2`` of tone ``k``; the relative
+    phases' own sigmas are not used).  The group delay
+    (:func:`~rings_payload.correlator.ambiguity.solve_group_delay`) is ``t1 - t2`` at the
+    epoch ``t1``: positive when station 1 receives the wavefront after station 2.
+    """
     su = setup(inputs, clock_window_s, clock_order, carriers_only=True)
     centre = 0.5 * (max(s[0] for s in su.spans_s) + min(s[1] for s in su.spans_s))
     return _estimate(su, centre, seg_s, progress=progress)
 
 
 def work_samples(inputs: list[str | Path]) -> int:
-    """The samples :func:`correlate` reads: two passes over every carrier channel."""
+    """The samples :func:`correlate` reads: two passes over every carrier channel.
+
+    Parameters
+    ----------
+    inputs : list of str or Path
+        As for :func:`correlate`.
+
+    Returns
+    -------
+    int
+        ``2 sum n_samples`` over the channels of :func:`gather` (carriers only).
+    """
     rs = gather(inputs, carriers_only=True)
     return 2 * sum(r.n_samples for r in rs.recs.values())
 
 
 def correlate_series(inputs: list[str | Path], slice_s: float, seg_s: float | None = None,
                      clock_window_s: float | None = None) -> list[CorrelationResult]:
-    """Raw, unfiltered estimates on consecutive slices of ``slice_s`` seconds (the paper's
-    theta-over-the-session figures).  Each slice of station 1 is paired with the slice of
-    station 2 that holds the same a-priori wavefront."""
+    """Raw, unfiltered estimates on consecutive slices (the paper's theta-over-time figures).
+
+    Parameters
+    ----------
+    inputs : list of str or Path
+        As for :func:`correlate`.
+    slice_s : float
+        Slice length, s (at least 20 samples).
+    seg_s : float, optional
+        Segment length (default: ``min(0.1, slice_s / 10)``).
+    clock_window_s : float, optional
+        As for :func:`correlate` (the clock order is 1).
+
+    Returns
+    -------
+    list of CorrelationResult
+        One per slice of station 1 whose partner slice lies inside station 2's file.
+
+    Raises
+    ------
+    RecordingError
+        A slice holds fewer than 20 samples, or as :func:`correlate`.
+
+    Notes
+    -----
+    Station 1's slices are file samples ``a .. a + n_slice - 1``, ``a = 0, n_slice, ...``,
+    centred at ``t0_1 + (a + n_slice / 2) / f_s``; station 2's partner starts at file
+    sample ``a + round((t2' - t1) f_s)`` for the epochs about that centre.  Both are
+    reckoned from file indices, i.e. as if each file had no gap and the two recordings
+    started at the same station time (as the emulator writes them without loss at the
+    start); the epochs of each estimate are symmetric about the mean of the two slices'
+    centres.
+    """
     su = setup(inputs, clock_window_s, 1, carriers_only=True)
     fs = su.rs.recs[(0, 0)].sample_rate_hz
     n_slice = int(round(slice_s * fs))

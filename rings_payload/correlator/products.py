@@ -27,6 +27,24 @@ from rings_payload.util.plots import save_png
 
 
 def jsonable(x):
+    """``x`` with numpy scalars and arrays, tuples and paths made JSON-serialisable.
+
+    Parameters
+    ----------
+    x : object
+        A value, or dicts and lists/tuples of them (recursively).
+
+    Returns
+    -------
+    object
+        Dicts with their values converted; lists and tuples as lists; numpy scalars as
+        Python scalars; arrays as nested lists; paths as strings; anything else as is.
+
+    Examples
+    --------
+    >>> jsonable({"a": np.float64(1.5), "b": (np.arange(2), Path("x"))})
+    {'a': 1.5, 'b': [[0, 1], 'x']}
+    """
     if isinstance(x, dict):
         return {k: jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
@@ -41,6 +59,35 @@ def jsonable(x):
 
 
 def write_product(path: Path, result, summary: dict, force: bool = False) -> Path:
+    """Write the tone correlator's ``result.h5`` (layout in the module docstring).
+
+    Parameters
+    ----------
+    path : Path
+        The HDF5 file to write (atomically).
+    result : CorrelationResult
+        The correlation (:func:`~rings_payload.correlator.pipeline.correlate`).
+    summary : dict
+        Its summary (``result.summary(truth)``, JSON-serialisable): stored whole as
+        ``summary_json``, and its scalar entries (int, float, bool, numpy scalars) as
+        attributes of ``/estimates``.
+    force : bool
+        Overwrite an existing file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false.
+
+    Notes
+    -----
+    ``inputs_json`` names each recording's metadata with its SHA-512 (the provenance).
+    """
     inputs = [{"meta": str(r.meta_path),
                "sha512": hashlib.sha512(r.meta_path.read_bytes()).hexdigest()}
               for r in result.rs.recs.values()]
@@ -72,6 +119,33 @@ def write_product(path: Path, result, summary: dict, force: bool = False) -> Pat
 
 
 def plot_residuals(path: Path, result, force: bool = False) -> Path:
+    """A PNG of the segment residual phases, one panel per tone, both stations.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG to write.
+    result : CorrelationResult
+        The correlation.
+    force : bool
+        Overwrite an existing file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false.
+
+    Notes
+    -----
+    The abscissa is ``TonePhase.seg_t_s``, the segments' true times as the ground
+    estimates them (station time less ``x_hat``), although the axis label says station
+    time; the two differ by the clock error.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

@@ -1,9 +1,10 @@
 """Fringe rotation: a recording's samples counter-rotated by the phase the receiver and the
 a-priori model put in, the first step of both correlators (:mod:`.tonephase`, :mod:`.fx`).
 
-For file samples at station times ``T`` (from their global index, :func:`.tonephase.
-global_at`), with the ground's clock estimate ``x_hat`` (true time ``t_hat = T - x_hat``),
-the logged NCO phase ``psi`` and the a-priori delay ``dtau`` at the sky frequency ``f``::
+For file samples at station times ``T`` (from their global index,
+:func:`rings_payload.recording.indexmap.global_at`), with the ground's clock estimate
+``x_hat`` (true time ``t_hat = T - x_hat``), the logged NCO phase ``psi`` and the a-priori
+delay ``dtau`` at the sky frequency ``f``::
 
     z = x exp(+2 pi j [psi(T) + f (dtau(t_hat) + x_hat(T))] - j w0 (t_hat - t_ev))
 
@@ -21,11 +22,12 @@ path plans first (:func:`anchored`):
   anchored again in sub-blocks of :data:`ROT_SUB`, and a sub-block that fails too is
   rotated sample by sample.
 
-:func:`rotate_into` then runs the phasor recursion per block (:mod:`rings_payload.numerics.phasor`:
-the vectorised row x column product where its cross term is within tolerance, else the
-exact chains) and copies the pre-rotated failures in.  Agreement with the per-sample
-rotation to :data:`ROT_TOL_CYCLES` (or the exact phase's own precision late in long
-recordings, :func:`tolerance`), tested (tests/test_fx.py, tests/test_correlator.py).
+:func:`rotate_into` then runs the phasor recursion per block
+(:mod:`rings_payload.numerics.phasor`: the vectorised row x column product where its cross
+term is within tolerance, else the exact chains) and copies the pre-rotated failures in.
+Agreement with the per-sample rotation to :data:`ROT_TOL_CYCLES` (or the exact phase's own
+precision late in long recordings, :func:`tolerance`), tested
+(tests/correlator/test_fx.py, tests/correlator/test_correlator.py).
 """
 
 from __future__ import annotations
@@ -133,10 +135,27 @@ def _cut(starts, lengths, dest, block, cuts, out_s, out_l, out_d):
 
 
 def blocks(starts, lengths, dest, block: int = ROT_BLOCK, cuts=None):
-    """Runs (``lengths[r]`` file samples from ``starts[r]``, to the output position
-    ``dest[r]``) cut at the file indices ``cuts`` (sorted; a block then starts there) and in
-    blocks of at most ``block`` samples: ``(start, length, dest)`` of each block, in run
-    order."""
+    """Runs of file samples cut into blocks at given indices and at a maximum length.
+
+    Parameters
+    ----------
+    starts, lengths, dest : array_like of int
+        Per run ``r``: its first file sample, its number of samples, and the output
+        position of its first sample.
+    block : int
+        Longest block, samples.
+    cuts : array_like of int, optional
+        Sorted file indices at which a block must start (a cut at or before a run's
+        first sample, or at or past its end, does not cut that run).
+
+    Returns
+    -------
+    start, length, dest : ndarray of int64
+        One entry per block: its first file sample, its length and its output position
+        (``dest[r] + start - starts[r]``); runs in the given order (they need not be
+        sorted), each run's blocks in ascending order.  Each piece between cuts is cut
+        from its start into blocks of ``block`` samples, the last one shorter.
+    """
     starts, lengths, dest = (np.ascontiguousarray(x, dtype=np.int64)
                              for x in (starts, lengths, dest))
     cuts = np.zeros(0, dtype=np.int64) if cuts is None else np.ascontiguousarray(cuts,
@@ -149,10 +168,41 @@ def blocks(starts, lengths, dest, block: int = ROT_BLOCK, cuts=None):
 
 
 def kinks(rec, delay, clock, nco, i0: int, i1: int) -> np.ndarray:
-    """File indices in ``(i0, i1)`` at which the rotation phase's model starts a new piece
-    (the a-priori delay's next interval, the NCO model's next segment, a clock jump the
-    ground fitted): blocks are cut there, so that none fails its anchor check for a kink
-    known in advance.  Each is the first sample at or after the break."""
+    """File indices at which the rotation phase's model starts a new piece.
+
+    Blocks are cut there (:func:`blocks`), so that none fails its anchor check for a kink
+    known in advance.
+
+    Parameters
+    ----------
+    rec : Recording
+        The station's recording (sky frequency ``f``, sample timing, logged NCO).
+    delay : DelayPolynomial
+        The ground's a-priori delay model of this station, ``dtau(t)`` at true time
+        (:attr:`.apriori.GroundModel.delay`).
+    clock : ClockEstimate
+        The ground's clock estimate, ``x_hat(T)`` (s), called with station times.
+    nco : NcoModel or IntegerNcoModel
+        The recording's NCO model.
+    i0, i1 : int
+        The span of file samples looked at.
+
+    Returns
+    -------
+    ndarray of int64
+        Sorted, unique file indices strictly inside ``(i0, i1)``: for each break, the first
+        sample at or after it.
+
+    Notes
+    -----
+    With ``T0``, ``T1`` the station times of file samples ``i0`` and ``i1 - 1`` the breaks
+    are: the NCO model's segment starts in ``(T0, T1)`` (``nco.breaks_s``); the a-priori
+    delay's interval starts over the true times ``[T0 - x0 - 1, T1 - x0 + 1]``
+    (``x0 = x_hat(T0)``), moved to station time as ``t + x_hat(t)``; and the time of a
+    clock jump the ground fitted (``clock.jump_t_s``).  A break at station time ``T`` in
+    ``(T0, T1)`` becomes global index ``ceil((T - start_s) f_s)`` and then a file index
+    (:func:`~rings_payload.recording.indexmap.file_at`); breaks in lost data are dropped.
+    """
     fs = rec.sample_rate_hz
     t_start = rec.start_s
     T0, T1 = (t_start + float(global_at(rec, [i])[0]) / fs for i in (i0, max(i1 - 1, i0)))
@@ -168,10 +218,23 @@ def kinks(rec, delay, clock, nco, i0: int, i1: int) -> np.ndarray:
 
 
 def tolerance(rec, delay) -> float:
-    """The anchors' check tolerance for a recording: :data:`ROT_TOL_CYCLES`, or the
-    precision of the exact phase at its last sample's time where that is coarser
-    (:func:`rings_payload.numerics.phasor.check_tolerance`; the rotation turns at up to ``f`` times
-    the a-priori delay rate)."""
+    """The anchors' check tolerance for a recording, cycles.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording (sky frequency, the time of its last sample).
+    delay : DelayPolynomial
+        The a-priori delay model (its bound on ``|d dtau / dt|``, ``max_rate``).
+
+    Returns
+    -------
+    float
+        :data:`ROT_TOL_CYCLES`, or the precision of the exact phase where that is coarser:
+        ``max(ROT_TOL_CYCLES, 4 |f max_rate| ulp(|T_end| + 1))``, ``T_end`` the station time
+        just past the last sample (:func:`rings_payload.numerics.phasor.check_tolerance`;
+        the rotation turns at up to ``f`` times the a-priori delay rate).
+    """
     t_end = rec.start_s + (
         float(global_at(rec, [rec.n_samples - 1])[0]) + 1.0) / rec.sample_rate_hz
     return check_tolerance(ROT_TOL_CYCLES, rec.sky_freq_hz * delay.max_rate,
@@ -193,19 +256,87 @@ def _exact(rec, delay, clock, x: np.ndarray, idx: np.ndarray, w0: float, t_ev: f
 
 def residual(rec, delay, clock, start: int, count: int, w0: float = 0.0,
              t_ev: float = 0.0, nco=None) -> np.ndarray:
-    """Rotated samples ``z`` of file samples ``start .. start+count-1``, every phase
-    evaluated at every sample (the reference of :func:`rotate_into`)."""
+    """Rotated samples of file samples ``start .. start+count-1``, phase exact per sample.
+
+    The reference that the fast path (:func:`anchored`, :func:`rotate_into`) is tested
+    against.
+
+    Parameters
+    ----------
+    rec : Recording
+        The station's recording (sky frequency ``f``, sample timing, logged NCO).
+    delay : DelayPolynomial
+        The ground's a-priori delay model of this station, ``dtau(t)`` at true time
+        (:attr:`.apriori.GroundModel.delay`).
+    clock : ClockEstimate
+        The ground's clock estimate, ``x_hat(T)`` (s), called with station times.
+    start : int
+        First file sample.
+    count : int
+        Number of samples.
+    w0 : float
+        Extra counter-rotation, rad/s of true time (0: none).
+    t_ev : float
+        True time about which ``w0`` turns, s.
+    nco : NcoModel or IntegerNcoModel, optional
+        The recording's parsed ``rings:nco`` (default: ``rec.nco``), to save parsing it
+        again.
+
+    Returns
+    -------
+    ndarray of complex128
+        ``z = x exp(+2 pi j [psi(T) + f (dtau(t_hat) + x_hat(T))] - j w0 (t_hat - t_ev))``
+        (module docstring), ``x`` the samples as recorded, ``T`` their station times,
+        ``t_hat = T - x_hat(T)``.
+
+    Notes
+    -----
+    Per sample, in float64: ``c = frac(psi(T)) + frac(f dtau(t_hat)) + f x_hat(T)`` (the
+    delay term in split precision), phase ``2 pi frac(c) - w0 (t_hat - t_ev)``.
+    """
     return _exact(rec, delay, clock, rec.samples(start, count),
                   np.arange(start, start + count, dtype=np.int64), w0, t_ev, nco)
 
 
 def anchor_cycles(rec, delay, clock, bs, bl, w0: float = 0.0, t_ev: float = 0.0,
                   nco=None) -> np.ndarray:
-    """The rotation phase (cycles, any whole-cycle offset) ``(blocks, 6)`` at the anchors
-    :data:`~rings_payload.numerics.phasor.OFFSETS` ``x (bl - 1)`` (the first and the last sample of
-    a block are anchors, so a block that ends at a kink is fitted on its side of it; one
-    sample: ``x 1``) of the blocks of ``bl`` file samples from ``bs``; a real file position
-    ``p`` is at global index ``global_at(floor p) + frac p``."""
+    """The rotation phase at the 6 anchors of each block, cycles.
+
+    Parameters
+    ----------
+    rec : Recording
+        The station's recording (sky frequency ``f``, sample timing, logged NCO).
+    delay : DelayPolynomial
+        The ground's a-priori delay model of this station, ``dtau(t)`` at true time
+        (:attr:`.apriori.GroundModel.delay`).
+    clock : ClockEstimate
+        The ground's clock estimate, ``x_hat(T)`` (s), called with station times.
+    bs, bl : array_like of int
+        Per block: its first file sample and its length.
+    w0 : float
+        Extra counter-rotation, rad/s of true time (0: none).
+    t_ev : float
+        True time about which ``w0`` turns, s.
+    nco : NcoModel or IntegerNcoModel, optional
+        The recording's parsed ``rings:nco`` (default: ``rec.nco``), to save parsing it
+        again.
+
+    Returns
+    -------
+    ndarray of float64
+        ``(blocks, 6)``: ``psi(T) + frac(f dtau(t_hat)) + f x_hat(T) - w0 (t_hat - t_ev) /
+        (2 pi)`` (the phase of :func:`residual` over ``2 pi``), not wrapped (it carries
+        some whole-cycle offset).
+
+    Notes
+    -----
+    The anchors are at the file positions ``bs + OFFSETS (bl - 1)``
+    (:data:`~rings_payload.numerics.phasor.OFFSETS`: 0, 1/4, 1/2, 3/4, 1 of ``bl - 1``,
+    and, second, ``bs + 1``): the first and the last sample of a block are anchors, so a
+    block that ends at a kink is fitted on its side of it (``bl = 1``: ``bl - 1`` taken
+    as 1).  A real file position ``p`` is at global index ``global_at(floor p) + frac p``
+    (``floor p`` clamped to the last file sample).
+    """
     bs, bl = np.asarray(bs, dtype=np.int64), np.asarray(bl, dtype=np.int64)
     nco = nco or rec.nco
     offs = OFFSETS[None, :] * np.maximum(bl - 1, 1)[:, None]  # the block's own samples
@@ -273,11 +404,42 @@ def _plan(rec, delay, clock, bs, bl, L, tol, raw, s0, w0, t_ev, nco):
 def anchored(rec, delay, clock, starts, lengths, dest, raw, w0: float = 0.0,
              t_ev: float = 0.0, nco=None, tol: float | None = None,
              cuts: np.ndarray | None = None) -> Anchored:
-    """The :class:`Anchored` of the runs of ``lengths[r]`` file samples from ``starts[r]``
-    (rotated to ``dest[r]``), in :func:`blocks` cut at the model's :func:`kinks`; ``raw =
-    (components, s0)``: the file's samples from ``s0`` on, covering the runs; ``tol``:
-    :func:`tolerance` and ``cuts``: :func:`kinks` (over the runs at least), if the caller
-    has them."""
+    """Plan the rotation of runs of file samples: blocks, their phase fits, the fixes.
+
+    Parameters
+    ----------
+    rec : Recording
+        The station's recording (sky frequency ``f``, sample timing, logged NCO).
+    delay : DelayPolynomial
+        The ground's a-priori delay model of this station, ``dtau(t)`` at true time
+        (:attr:`.apriori.GroundModel.delay`).
+    clock : ClockEstimate
+        The ground's clock estimate, ``x_hat(T)`` (s), called with station times.
+    starts, lengths, dest : array_like of int
+        Per run: first file sample, number of samples, output position.
+    raw : tuple
+        ``(components, s0)``: the file's interleaved components from file sample ``s0``
+        on (:meth:`~rings_payload.recording.reader.Recording.read`), covering the runs.
+    w0 : float
+        Extra counter-rotation, rad/s of true time (0: none).
+    t_ev : float
+        True time about which ``w0`` turns, s.
+    nco : NcoModel or IntegerNcoModel, optional
+        The recording's parsed ``rings:nco`` (default: ``rec.nco``), to save parsing it
+        again.
+    tol : float, optional
+        The check tolerance (default: :func:`tolerance`).
+    cuts : array_like of int, optional
+        The model's kinks over the runs at least (default: :func:`kinks` over them).
+
+    Returns
+    -------
+    Anchored
+        The runs in :func:`blocks` of at most :data:`ROT_BLOCK` samples cut at the kinks,
+        each block's quadratic phase, and the blocks that failed their check already
+        rotated (re-anchored every :data:`ROT_SUB` samples, and per sample where that
+        fails too).
+    """
     starts, lengths = np.asarray(starts, dtype=np.int64), np.asarray(lengths, dtype=np.int64)
     nco = nco or rec.nco
     tol = tolerance(rec, delay) if tol is None else tol
@@ -291,9 +453,30 @@ def anchored(rec, delay, clock, starts, lengths, dest, raw, w0: float = 0.0,
 
 def rotate_into(anch: Anchored, raw, out: np.ndarray, k0: int = 0, k1: int | None = None,
                 d0: int = 0) -> None:
-    """Blocks ``k0 .. k1-1`` of ``anch`` (default: all) rotated into the flat complex
-    ``out`` (C-contiguous, any shape) at their positions less ``d0``; ``raw = (components,
-    s0)`` as for :func:`anchored`."""
+    """Rotate blocks of a plan into an output array.
+
+    Parameters
+    ----------
+    anch : Anchored
+        The plan (:func:`anchored`).
+    raw : tuple
+        ``(components, s0)`` as given to :func:`anchored`.
+    out : ndarray of complex128
+        C-contiguous, any shape, seen flat: block ``i`` goes to ``out.flat[bd[i] - d0 :
+        bd[i] - d0 + bl[i]]``.
+    k0, k1 : int
+        The blocks to rotate, ``k0 .. k1-1`` (default: all).
+    d0 : int
+        Output position of ``out``'s first element.
+
+    Notes
+    -----
+    Each block runs the phasor recursion of its quadratic
+    (:mod:`rings_payload.numerics.phasor`): the row x column product where its cross term
+    stays within half the tolerance, else the exact quadratic chains; a block that failed
+    its check is copied from the plan's pre-rotated samples.  Nothing is bounds-checked:
+    ``out`` and ``raw`` must cover the blocks.
+    """
     k1 = anch.bs.size if k1 is None else k1
     if k1 > k0:
         _rotate_blocks(raw[0], raw[1], anch.bs, anch.bl, anch.bd, d0, k0, k1, anch.coef,
@@ -302,8 +485,40 @@ def rotate_into(anch: Anchored, raw, out: np.ndarray, k0: int = 0, k1: int | Non
 
 def rotate_runs(rec, delay, clock, file_starts, n: int, w0: float = 0.0,
                 t_ev: float = 0.0, nco=None) -> np.ndarray:
-    """Rotated samples of the runs ``file_starts[a] .. + n``, one per row (``nco``: the
-    recording's parsed ``rings:nco``, to save parsing it again)."""
+    """Rotated samples of runs of ``n`` file samples, one run per row (the fast path).
+
+    Parameters
+    ----------
+    rec : Recording
+        The station's recording (sky frequency ``f``, sample timing, logged NCO).
+    delay : DelayPolynomial
+        The ground's a-priori delay model of this station, ``dtau(t)`` at true time
+        (:attr:`.apriori.GroundModel.delay`).
+    clock : ClockEstimate
+        The ground's clock estimate, ``x_hat(T)`` (s), called with station times.
+    file_starts : array_like of int
+        First file sample of each run; every run must lie inside the data file.
+    n : int
+        Samples per run.
+    w0 : float
+        Extra counter-rotation, rad/s of true time (0: none).
+    t_ev : float
+        True time about which ``w0`` turns, s.
+    nco : NcoModel or IntegerNcoModel, optional
+        The recording's parsed ``rings:nco`` (default: ``rec.nco``), to save parsing it
+        again.
+
+    Returns
+    -------
+    ndarray of complex128
+        ``(len(file_starts), n)``: row ``a`` is :func:`residual` of ``file_starts[a] ..
+        file_starts[a] + n - 1`` to within the check tolerance (:func:`tolerance`).
+
+    Notes
+    -----
+    The file span covering every run is read once; the runs are planned together
+    (:func:`anchored`) and rotated (:func:`rotate_into`).
+    """
     file_starts = np.asarray(file_starts, dtype=np.int64)
     out = np.empty((file_starts.size, n), dtype=np.complex128)
     if file_starts.size:

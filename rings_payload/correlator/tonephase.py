@@ -55,6 +55,49 @@ def _accumulate(z, seg, t, sums, power, counts, tsum):
 
 @dataclass
 class TonePhase:
+    """The residual phase of one tone at one station (:func:`estimate_tone_phase`).
+
+    Attributes
+    ----------
+    phase_rad : float
+        Residual phase at ``t_ev_s``, wrapped to [-pi, pi]: the intercept of the line
+        fitted to the segment phases (module docstring).
+    rate_rad_per_s : float
+        Residual fringe rate ``w0 + a1``, rad per s of true time (positive: the residual
+        phase grows with time).
+    sigma_rad : float
+        Formal 1-sigma of ``phase_rad``, ``sqrt(design / (2 SNR kappa))``
+        (:func:`line_fit`).
+    snr_per_sample : float
+        Estimated ``A^2 / sigma^2`` per sample, ``sigma^2 = E|n|^2`` the complex noise
+        variance (:func:`segment_snr`), before the ``kappa`` correction.
+    n_samples : int
+        Samples present in the span (lost ones not counted).
+    t_ev_s : float
+        The evaluation epoch, true time, s.
+    seg_t_s : ndarray
+        Per segment: the mean true time of its samples present (station times converted
+        with the clock estimate, ``T - x_hat(T)``).
+    seg_resid_rad : ndarray
+        Per segment: unwrapped segment phase minus the fitted line.
+    seg_amp : ndarray
+        Per segment: ``|S| / L``, the amplitude of its mean rotated sample (recorded
+        units).
+    sums : ndarray
+        Final-pass segment sums ``S`` (counter-rotated by ``w0``).
+    counts : ndarray
+        Samples in each segment.
+    w0_rad_per_s : float
+        The coarse residual rate of the first pass, rad/s.
+    kappa : float
+        The recording's ``noise_variance_ratio`` (white-equivalent factor; 1: white).
+    seg_index : ndarray or None
+        Global segment number of each segment, ``floor(g / seg_len)``: the same numbers in
+        every channel of a station.
+    span_samples : int
+        Samples the span would hold without losses (first to last global index).
+    """
+
     phase_rad: float  # residual phase at t_ev, wrapped to (-pi, pi]
     rate_rad_per_s: float  # residual fringe rate
     sigma_rad: float  # formal 1-sigma of phase_rad
@@ -121,9 +164,54 @@ def _pass(rec: Recording, nco, delay: DelayPolynomial, clock: ClockEstimate,
 def estimate_tone_phase(rec: Recording, delay: DelayPolynomial, t_ev_s: float,
                         seg_s: float = 0.1, clock: ClockEstimate | None = None,
                         span: tuple[int, int] | None = None, progress=None) -> TonePhase:
-    """Residual phase at true time ``t_ev_s``; ``clock`` is the station's clock estimate
-    (None: a perfect clock); ``span`` = (first, stop) sample indices (default: all);
-    ``progress(n)`` is told of every ``n`` samples read (two passes over the span)."""
+    """Residual phase of a recording's tone at true time ``t_ev_s``.
+
+    Parameters
+    ----------
+    rec : Recording
+        One station's recording of one carrier tone.
+    delay : DelayPolynomial
+        The ground's a-priori delay model of the station (true time).
+    t_ev_s : float
+        The evaluation epoch, true time, s from the epoch.
+    seg_s : float
+        Segment length, s (``round(seg_s f_s)`` samples, at least 1).
+    clock : ClockEstimate, optional
+        The station's clock estimate (None: a perfect clock).
+    span : tuple of int, optional
+        ``(first, stop)`` file sample indices to use (default: the whole file).
+    progress : callable, optional
+        Told ``progress(n)`` of every ``n`` samples read (two passes over the span).
+
+    Returns
+    -------
+    TonePhase
+
+    Raises
+    ------
+    RecordingError
+        ``rings:nco`` is unusable, the span holds no samples or a non-finite one, or fewer
+        than :data:`MIN_SEGMENTS` segments (or fewer than 2 samples per segment on
+        average) hold data.
+
+    Notes
+    -----
+    The samples are rotated (:func:`~rings_payload.correlator.rotation.rotate_runs`) to
+    ``z(T) = x(T) exp(+2j pi [psi(T) + f (dtau(t_hat) + x_hat(T))])`` and summed per
+    segment; segments are cut on the global index, so lost samples only lower a segment's
+    count.  The first pass estimates the coarse rate ``w0``: the peak of ``|FFT|`` of the
+    segment sums (lost segments as zeros, zero-padded to a power of two at least 8 times
+    their number), refined by a parabola through the peak and its neighbours, ``w0 = 2 pi
+    nu / (seg_len / f_s)`` with ``nu`` in cycles per segment in [-1/2, 1/2).  The second
+    pass sums ``z exp(-j w0 (t_hat - t_ev_s))``; the unwrapped phases of its sums are
+    fitted by :func:`line_fit` against ``seg_t_s - t_ev_s`` weighted by the counts, giving
+    ``phase_rad`` (intercept) and ``rate_rad_per_s = w0 + slope``.  ``sigma_rad =
+    sqrt(design / (2 SNR kappa))``: noise coloured by the receiver's filters
+    (``rings:receiver.noise_variance_ratio = kappa``) is seen by the phase at its DC level
+    ``sigma^2 / kappa``.  At the centre of the span this is the CRLB of a tone's phase,
+    ``1 / (2 N SNR)``; the differential phase of two stations has twice that variance,
+    the paper's ``Var(dphi) >= 1 / (N SNR)`` (Sec. 4.1.5, CRLB).
+    """
     clock = clock or ClockEstimate.zero()
     span = span or (0, rec.n_samples)
     f = rec.sky_freq_hz
@@ -168,10 +256,31 @@ def estimate_tone_phase(rec: Recording, delay: DelayPolynomial, t_ev_s: float,
 
 
 def segment_snr(sums, power, counts) -> float:
-    """Per-sample SNR ``A^2 / sigma^2`` from segment sums ``S`` and powers ``P``:
-    ``E[P] = L (A^2 + sigma^2)`` and ``E|S|^2 = L^2 A^2 + L sigma^2`` per segment of ``L``
-    samples, so ``sigma^2 = (sum P - sum |S|^2/L) / (N - n_seg)`` -- unbiased, and blind to
-    phase wander slower than a segment (clock noise, residual fringe curvature)."""
+    """Per-sample SNR ``A^2 / sigma^2`` from segment sums and powers.
+
+    Parameters
+    ----------
+    sums : ndarray of complex
+        Segment sums ``S`` of the rotated samples.
+    power : ndarray
+        Segment sums ``P`` of ``|z|^2``.
+    counts : ndarray
+        Samples ``L`` in each segment.
+
+    Returns
+    -------
+    float
+        ``A^2 / sigma^2``, ``A`` the tone's amplitude and ``sigma^2 = E|n|^2`` the complex
+        noise variance per sample (both components).
+
+    Notes
+    -----
+    Per segment of ``L`` samples ``E[P] = L (A^2 + sigma^2)`` and ``E|S|^2 = L^2 A^2 + L
+    sigma^2``, so ``sigma^2 = (sum P - sum |S|^2 / L) / (N - n_seg)`` (unbiased, and blind
+    to phase wander slower than a segment: clock noise, residual fringe curvature) and
+    ``A^2 = (sum |S|^2 / L - n_seg sigma^2) / N``.  Both are floored at 1e-300, so the
+    result is finite and positive.
+    """
     n, nseg = float(counts.sum()), counts.size
     coh = float(np.sum(np.abs(sums) ** 2 / counts))
     noise = max((float(power.sum()) - coh) / max(n - nseg, 1.0), 1e-300)
@@ -180,10 +289,29 @@ def segment_snr(sums, power, counts) -> float:
 
 
 def line_fit(tt, ph, w):
-    """Weighted least-squares line ``ph ~ a0 + a1 tt`` (weights ``w`` = samples per segment).
+    """Weighted least-squares line ``ph ~ a0 + a1 tt``.
 
-    Returns ``a0, a1, residuals, design`` where ``design = 1/N + tbar^2 / S_tt``: the
-    variance of ``a0`` is ``design`` times the per-sample phase variance."""
+    Parameters
+    ----------
+    tt : ndarray
+        Abscissae (segment times less the evaluation epoch), s.
+    ph : ndarray
+        Phases, rad (unwrapped).
+    w : ndarray
+        Weights: samples per segment.
+
+    Returns
+    -------
+    a0, a1 : float
+        Intercept (the phase at ``tt = 0``) and slope (rad/s).
+    residuals : ndarray
+        ``ph - (a0 + a1 tt)``.
+    design : float
+        ``1 / W + tbar^2 / S_tt`` (``W = sum w``, ``tbar`` the weighted mean of ``tt``,
+        ``S_tt = sum w (tt - tbar)^2``): the variance of ``a0`` is ``design`` times the
+        per-sample phase variance, when each segment's phase has variance ``1 / w``
+        times it.
+    """
     W, Wt, Wtt = w.sum(), (w * tt).sum(), (w * tt * tt).sum()
     Wp, Wtp = (w * ph).sum(), (w * tt * ph).sum()
     det = W * Wtt - Wt * Wt
@@ -194,10 +322,39 @@ def line_fit(tt, ph, w):
 
 
 def relative_phase(tk: TonePhase, tr: TonePhase) -> tuple[float, float]:
-    """Phase of tone k relative to tone r at one station, at their common epoch, and its
-    formal sigma.  ``S_k conj(S_r)`` per segment cancels everything common to the tones --
-    the clock's and LO's phase wander, any non-dispersive delay error -- so the group delay
-    does not see them."""
+    """Phase of tone ``k`` relative to tone ``r`` at one station, at their common epoch.
+
+    ``S_k conj(S_r)`` per segment cancels everything common to the tones -- the clock's
+    and LO's phase wander, any non-dispersive delay error -- so the group delay does not
+    see them.
+
+    Parameters
+    ----------
+    tk, tr : TonePhase
+        The two tones' estimates at the same station and epoch.
+
+    Returns
+    -------
+    phase_rad : float
+        ``phase_k - phase_r`` at ``t_ev_s``, wrapped to [-pi, pi].
+    sigma_rad : float
+        Its formal 1-sigma, ``sqrt(design (1 / (2 SNR_k kappa_k) + 1 / (2 SNR_r
+        kappa_r)))`` (:func:`line_fit`'s ``design`` over the common segments).
+
+    Raises
+    ------
+    ValueError
+        The two estimates have different epochs.
+    RecordingError
+        The channels share fewer than :data:`MIN_SEGMENTS` segments of valid data.
+
+    Notes
+    -----
+    Over the segments both channels hold (their ``seg_index``): the unwrapped phase of
+    ``S_k conj(S_r)``, plus ``(w0_k - w0_r) tt`` to undo the two first-pass rates, fitted
+    by :func:`line_fit` against the mean of the two segment times less the epoch, weighted
+    by the smaller of the two counts.
+    """
     if tk.t_ev_s != tr.t_ev_s:
         raise ValueError("tones of one station must share their epoch")
     # segments both channels hold (each channel may have lost different frames)

@@ -178,6 +178,7 @@ class Recording:
 
     @functools.cached_property
     def _segments(self) -> list[tuple[int, int, int]]:
+        """:meth:`_read_segments`, computed on first use and kept."""
         return self._read_segments()
 
     def segments(self) -> list[tuple[int, int, int]]:
