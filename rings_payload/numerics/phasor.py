@@ -53,7 +53,18 @@ ROW = 16  # samples per row of rows_mul: 4 AVX2 registers of float64 pairs per c
 @cached_njit(inline="always")
 def cmul(z, w):
     """``z w`` of two complex numbers as numba's ``*`` computes it (CPython's
-    ``_Py_c_prod``), with the flags of the kernel it is inlined into."""
+    ``_Py_c_prod``), with the flags of the kernel it is inlined into.
+
+    Parameters
+    ----------
+    z, w : complex
+        The factors.
+
+    Returns
+    -------
+    complex
+        ``(a c - b d) + j (a d + b c)`` for ``z = a + j b``, ``w = c + j d``.
+    """
     a, b, c, d = z.real, z.imag, w.real, w.imag
     return complex(a * c - b * d, a * d + b * c)
 
@@ -70,12 +81,34 @@ def sample_product(x, z, w):
     """``z w`` (``w`` complex or real) in a kernel rotating the samples ``x`` (their
     interleaved components): for integer samples never contracted, otherwise with the
     kernel's flags (as :func:`cmul`).  A real ``w`` is taken as ``w + 0j``, as numba's
-    ``*`` does."""
+    ``*`` does.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The samples being rotated: only their dtype matters (an integer dtype selects the
+        never-contracted product).
+    z : complex
+        The first factor.
+    w : complex or float
+        The second factor.
+
+    Returns
+    -------
+    complex
+        ``z w``.
+
+    Notes
+    -----
+    In Python this is plain ``z * w``; inside numba kernels the ``overload`` below
+    replaces it (chosen at compile time from the types of ``x`` and ``w``).
+    """
     return z * w
 
 
 @overload(sample_product, inline="always")
 def _sample_product(x, z, w):
+    """numba ``overload`` of :func:`sample_product`: the implementation for these types."""
     real_w = isinstance(w, (types.Float, types.Integer))
     if isinstance(x, types.Array) and isinstance(x.dtype, types.Integer):
         if real_w:
@@ -83,10 +116,24 @@ def _sample_product(x, z, w):
         return lambda x, z, w: _cmul_uncontracted(z, w)
     if real_w:
         def product(x, z, w):
+            """``z (w + 0j)`` written out (the kernel's flags).
+
+            Parameters
+            ----------
+            x, z, w
+                As :func:`sample_product`, ``w`` real.
+            """
             a, b, c, d = z.real, z.imag, w, 0.0
             return complex(a * c - b * d, a * d + b * c)
     else:
         def product(x, z, w):
+            """``z w`` written out (the kernel's flags).
+
+            Parameters
+            ----------
+            x, z, w
+                As :func:`sample_product`, ``w`` complex.
+            """
             a, b, c, d = z.real, z.imag, w.real, w.imag
             return complex(a * c - b * d, a * d + b * c)
     return product
@@ -97,13 +144,44 @@ def check_tolerance(base_cycles: float, rate_hz: float, t_max_s: float) -> float
     that is coarser.  A phase that turns at ``rate_hz`` evaluated at a float64 time near
     ``t_max_s`` moves by ``rate_hz ulp(t)`` per rounding of the time (a 280 kHz Doppler at
     600 s: 3e-8 cycles, and the per-sample reference carries it too); four roundings are
-    allowed for."""
+    allowed for.
+
+    Parameters
+    ----------
+    base_cycles : float
+        The wanted tolerance (cycles).
+    rate_hz : float
+        How fast the checked phase turns (cycles/s), e.g. ``max|f| x`` a delay rate bound.
+    t_max_s : float
+        The largest ``|t|`` (s) at which the phase is evaluated.
+
+    Returns
+    -------
+    float
+        ``max(base_cycles, 4 |rate_hz| spacing(|t_max_s| + 1))`` (cycles).
+    """
     return max(base_cycles, 4.0 * abs(rate_hz) * float(np.spacing(abs(t_max_s) + 1.0)))
 
 
 def anchor_offsets(count: int, block: int) -> np.ndarray:
     """Sample offsets ``(n_blocks, 6)`` of the anchors of ``count`` samples cut in blocks of
-    ``block`` (the last one shorter)."""
+    ``block`` (the last one shorter).
+
+    Parameters
+    ----------
+    count : int
+        Number of samples.
+    block : int
+        Block length ``L`` (samples).
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, shape ``(ceil(count / block), 6)``: for block ``b`` starting at
+        ``s = b L`` with length ``lb = min(L, count - s)``, the offsets
+        ``s + (0, 1, lb/4, lb/2, 3 lb/4, lb)`` (:data:`OFFSETS`; the second is always
+        ``s + 1``).  The last anchor is one past the block's last sample.
+    """
     nb = -(-count // block)
     start = block * np.arange(nb, dtype=float)
     lb = np.minimum(block, count - start)
@@ -114,13 +192,42 @@ def anchor_offsets(count: int, block: int) -> np.ndarray:
 
 @cached_njit(inline="always")
 def _wrap(c):
+    """``c`` wrapped to [-0.5, 0.5) cycles."""
     return c - math.floor(c + 0.5)
 
 
 @cached_njit
 def fit_block(c, lb, tol):
     """``(ok, c0, beta, alpha)`` of the quadratic through the anchors ``c[0..5]`` (cycles)
-    of a block of ``lb`` samples; ``ok`` if it meets the check anchors within ``tol``."""
+    of a block of ``lb`` samples; ``ok`` if it meets the check anchors within ``tol``.
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        The exact phase (cycles, any whole-cycle offsets) at the offsets :data:`OFFSETS`
+        ``x lb`` (the second at one sample), shape (6,).
+    lb : int
+        Block length (samples).
+    tol : float
+        Check tolerance (cycles), e.g. from :func:`check_tolerance`.
+
+    Returns
+    -------
+    ok : bool
+        Whether the quadratic meets ``c`` at ``lb/4`` and ``3 lb/4`` within ``tol``.
+    c0 : float
+        ``c[0]`` as given.
+    beta, alpha : float
+        ``c(n) = c0 + beta n + alpha n^2`` (cycles per sample, cycles per sample^2).
+
+    Notes
+    -----
+    ``nu = wrap(c[1] - c[0])``, and each anchor is unwrapped about the line
+    ``nu o``: ``d(o) = nu o + wrap(c(o) - c0 - nu o)``.  Through ``n = 0, lb/2, lb``:
+    ``alpha = 2 (d(lb) - 2 d(lb/2)) / lb^2``, ``beta = (4 d(lb/2) - d(lb)) / lb``.  The
+    unwrapping holds while the phase departs from ``nu o`` by less than half a cycle at
+    every anchor.
+    """
     nu = _wrap(c[1] - c[0])
     d1 = nu * (0.5 * lb) + _wrap(c[3] - c[0] - nu * (0.5 * lb))
     d3 = nu * lb + _wrap(c[5] - c[0] - nu * lb)
@@ -137,6 +244,7 @@ def fit_block(c, lb, tol):
 
 @cached_njit(inline="always")
 def _cis(c):
+    """``exp(2 pi j c)`` of ``c`` cycles."""
     g = 2.0 * math.pi * c
     return complex(math.cos(g), math.sin(g))
 
@@ -154,7 +262,28 @@ def _starts(c0, beta, alpha, amp, qa, wa, x):
 
 @cached_njit
 def chains_add(out, s, lb, c0, beta, alpha, amp):
-    """``out[s + n] += amp exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``."""
+    """``out[s + n] += amp exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``.
+
+    Parameters
+    ----------
+    out : numpy.ndarray
+        complex128 samples, added to in place.
+    s : int
+        First index of the block in ``out``.
+    lb : int
+        Block length (samples).
+    c0, beta, alpha : float
+        The block's quadratic phase (cycles; :func:`fit_block`).
+    amp : float
+        Real amplitude.
+
+    Notes
+    -----
+    Four interleaved chains (module notes): chain ``ch`` starts at ``n = ch`` with
+    ``amp exp(2 pi j c(ch))`` and steps by ``w_ch = exp(2 pi j (4 beta + alpha (8 ch +
+    16)))``, itself multiplied by ``rr = exp(2 pi j 32 alpha)`` per step.  Rounding grows as
+    ~``lb x 1e-16`` rad over the block.
+    """
     qa = np.empty(4, dtype=np.complex128)
     wa = np.empty(4, dtype=np.complex128)
     _starts(c0, beta, alpha, amp, qa, wa, out)
@@ -185,7 +314,28 @@ def chains_add(out, s, lb, c0, beta, alpha, amp):
 def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
     """``out[s + n] = x[xs + n] exp(2 pi j (c0 + beta n + alpha n^2))`` for ``n < lb``, the
     complex samples ``x`` read from the interleaved components ``raw`` (any dtype);
-    ``alpha = 0`` runs the cheaper linear recursion."""
+    ``alpha = 0`` runs the cheaper linear recursion.
+
+    Parameters
+    ----------
+    raw : numpy.ndarray
+        Interleaved real, imaginary components of the input samples (integer or float).
+    xs : int
+        Index (in complex samples) of the block's first input sample.
+    out : numpy.ndarray
+        complex128 output, written (not added) at ``out[s:s + lb]``.
+    s : int
+        First index of the block in ``out``.
+    lb : int
+        Block length (samples).
+    c0, beta, alpha : float
+        The block's quadratic phase (cycles).
+
+    Notes
+    -----
+    Compiled with ``fastmath={"contract"}``: products on float samples may be
+    FMA-contracted; on integer samples they never are (:func:`sample_product`).
+    """
     qa = np.empty(4, dtype=np.complex128)
     wa = np.empty(4, dtype=np.complex128)
     _starts(c0, beta, alpha, 1.0, qa, wa, raw)
@@ -237,7 +387,21 @@ def chains_mul(raw, xs, out, s, lb, c0, beta, alpha):
 def rows_error(alpha, lb):
     """The largest phase (cycles) :func:`rows_mul` leaves out over ``lb`` samples: the
     cross term ``2 |alpha| R k j`` at its largest ``k j`` over ``R k + j < lb``, ``j < R``
-    (the last row, or the last whole one)."""
+    (the last row, or the last whole one).
+
+    Parameters
+    ----------
+    alpha : float
+        The quadratic coefficient (cycles per sample^2).
+    lb : int
+        Block length (samples, >= 1).
+
+    Returns
+    -------
+    float
+        ``2 |alpha| R max(k_m min(R - 1, lb - 1 - R k_m), (k_m - 1)(R - 1))`` cycles,
+        ``k_m = (lb - 1) // R``, ``R`` = :data:`ROW`.
+    """
     km = (lb - 1) // ROW
     kj = max(km * min(ROW - 1, lb - 1 - ROW * km), (km - 1) * (ROW - 1))
     return 2.0 * abs(alpha) * ROW * kj
@@ -251,7 +415,33 @@ def rows_mul(raw, xs, outf, s, lb, c0, beta, alpha, col):
     components (any dtype), ``col``: scratch of ``(2, R)`` float64 (the column phasors,
     real and imaginary parts).  The arrays are sliced first so that every index is a
     non-negative loop variable: numba then drops its negative-index wraparound and LLVM
-    vectorises the row loop."""
+    vectorises the row loop.
+
+    Parameters
+    ----------
+    raw : numpy.ndarray
+        Interleaved components of the input samples (integer or float).
+    xs : int
+        Index (complex samples) of the block's first input sample.
+    outf : numpy.ndarray
+        The complex output viewed as interleaved float64, written at samples
+        ``s .. s + lb - 1``.
+    s : int
+        First index of the block in the output (complex samples).
+    lb : int
+        Block length (samples).
+    c0, beta, alpha : float
+        The block's quadratic phase (cycles).
+    col : numpy.ndarray
+        float64 scratch, shape ``(2, R)``: overwritten with the column phasors ``B_j``.
+
+    Notes
+    -----
+    ``A_k = exp(2 pi j (c0 + beta R k + alpha R^2 k^2))`` by a quadratic recursion
+    (ratio ``exp(2 pi j (R beta + R^2 alpha))`` at ``k = 0``, itself stepping by
+    ``exp(2 pi j 2 R^2 alpha)``), ``B_j = exp(2 pi j (beta j + alpha j^2))``; the sample
+    ``R k + j`` is ``x A_k B_j``, short of ``exp(2 pi j 2 alpha R k j)``.
+    """
     R = ROW
     b = complex(1.0, 0.0)
     e = _cis(beta + alpha)  # B_{j+1} / B_j = exp(2 pi j (beta + alpha (2 j + 1)))

@@ -50,7 +50,27 @@ from rings_payload.numerics.splitphase import frac_product
 @cached_njit(inline="always")
 def symbol(i, seed):
     """The transmitter's data symbol ``i`` (+1 or -1): bit 0 of splitmix64(i, seed), a
-    counter-based generator, so any symbol is known exactly at any delay."""
+    counter-based generator, so any symbol is known exactly at any delay.
+
+    Parameters
+    ----------
+    i : int
+        Symbol index (a negative index wraps modulo 2^64).
+    seed : int
+        The tone's symbol seed.
+
+    Returns
+    -------
+    float
+        ``+1.0`` if bit 0 of the mixed word is set, else ``-1.0``.
+
+    Notes
+    -----
+    ``z = i + seed * 0x9E3779B97F4A7C15 (mod 2^64)``, then SplitMix64's output function
+    (Steele, Lea & Flood 2014, with Stafford's "Mix13": xor-shifts 30, 27, 31 and
+    multipliers ``0xBF58476D1CE4E5B9``, ``0x94D049BB133111EB``).  Compiled for the sky
+    kernels (``inline="always"``).
+    """
     z = uint64(i) + uint64(seed) * uint64(0x9E3779B97F4A7C15)
     z = (z ^ (z >> uint64(30))) * uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> uint64(27))) * uint64(0x94D049BB133111EB)
@@ -65,7 +85,22 @@ TRANSITION = 0.5  # fraction of a symbol over which the data level turns (raised
 def data_level(u, seed):
     """The modulating data at ``u`` symbols (emission time x symbol rate): the level of
     symbol ``floor(u)``, turning to the next one with a raised-cosine transition over the
-    last :data:`TRANSITION` of the symbol (a compact spectrum, as shaped telemetry has)."""
+    last :data:`TRANSITION` of the symbol (a compact spectrum, as shaped telemetry has).
+
+    Parameters
+    ----------
+    u : float
+        Position in symbols: emission time (s) times the symbol rate (Hz).
+    seed : int
+        The tone's symbol seed (:func:`symbol`).
+
+    Returns
+    -------
+    float
+        In [-1, 1]: ``d_i`` for ``r = u - floor(u) < 1 - TRANSITION``, else
+        ``(1 - w) d_i + w d_{i+1}`` with ``w = sin^2(pi/2 (r - (1 - TRANSITION)) /
+        TRANSITION)`` (from 0 to 1 over the transition).
+    """
     i = math.floor(u)
     r = u - i
     d0 = symbol(int(i), seed)
@@ -201,7 +236,48 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
 
     ``lo``: a mixer after the sky, ``T -> psi(T)`` cycles (vectorised, e.g. the fast
     receiver's NCO): the tones are added times ``exp(-2 pi j psi(T_n))``, the mixing
-    folded into the same recursion."""
+    folded into the same recursion.
+
+    Parameters
+    ----------
+    out : numpy.ndarray
+        complex128 samples, added to in place; its size is the sample count.
+    tones : list of SkyTone
+        The station's tones.  Only ``tones[0].delay`` and ``tones[0].y`` are read: every
+        tone is given the first one's delay model and oscillator offset.
+    t_ref_s : float
+        Station time of sample 0 of the stream (s from the epoch); ``out[0]`` is stream
+        sample ``n0``.
+    sample_rate_hz : float
+        The input sample rate ``f_s`` (Hz).
+    n0 : int
+        Index of ``out[0]`` in the station's sample stream.
+    clock : object, optional
+        The receiver clock, with ``x_s(T)`` (s, vectorised over station times); None: perfect.
+    if_hz : list of float, optional
+        Each tone's IF offset from the LO (Hz); None: all 0.
+    exact : bool, optional
+        Evaluate every phase at every sample instead of the anchored recursion.
+    lo : callable, optional
+        ``T -> psi(T)``, a mixer phase (cycles) removed from the tones.
+
+    Notes
+    -----
+    Tone k of sample n, at true time ``t = T_n - x`` with ``dtau = dtau(t)`` and ``x`` the
+    clock error at ``T_n``, adds ``amp_k exp(2 pi j c)`` with (cycles)::
+
+        c = -frac(f_k dtau) + y f_k (t - dtau) + phi_k - f_k x + f_IF,k T_n
+            + m_k d((t - dtau) R_k) / (2 pi) - psi(T_n)
+
+    (``d`` :func:`data_level`, present for tones with a symbol rate ``R_k > 0``).  The
+    anchored path evaluates ``c`` at six anchors per block of :data:`ANCHOR_SAMPLES`
+    (clock and ``lo`` at those station times only), fits a quadratic per tone
+    (:func:`rings_payload.numerics.phasor.fit_block`) and runs the phasor recursion;
+    blocks whose check fails against the tolerance of
+    :func:`rings_payload.numerics.phasor.check_tolerance` (``PHASE_TOL_CYCLES``, or the
+    float64 time's own limit for ``max|f| x`` the delay model's rate bound) are redone
+    with the exact evaluation.
+    """
     count = out.size
     if count == 0:
         return
@@ -217,6 +293,13 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
            arr([tn.symbol_seed for tn in tones], np.int64))
 
     def reference(a: int, b: int) -> None:
+        """Add the exact synthesis of samples ``a`` to ``b`` (excluded) to ``out[a:b]``.
+
+        Parameters
+        ----------
+        a, b : int
+            Sample range within ``out``.
+        """
         T = t_ref_s + (n0 + np.arange(a, b, dtype=float)) / sample_rate_hz
         x = np.zeros(0) if clock is None else np.ascontiguousarray(clock.x_s(T), dtype=float)
         t = T if clock is None else T - x
@@ -252,7 +335,28 @@ def add_tones(out: np.ndarray, tones: list, t_ref_s: float, sample_rate_hz: floa
 
 class SkyTone:
     """One tone as one station sees it: frequency, delay model, amplitude, the spacecraft
-    oscillator's offset, the common transmitter phase and any telemetry modulation."""
+    oscillator's offset, the common transmitter phase and any telemetry modulation.
+
+    Parameters
+    ----------
+    freq_hz : float
+        Sky frequency ``f_k`` (Hz).
+    delay : DelayPolynomial
+        The station's ``dtau(t)`` model (true geometry).
+    amplitude : float
+        Tone amplitude (linear; module notes: ``sqrt(SNR)`` against noise of variance
+        ``D`` per input sample).
+    frac_freq_offset : float
+        ``y``, the spacecraft oscillator's fractional frequency offset (stored as ``y``).
+    phase_rad : float
+        ``phi_k``, the common transmitter phase (rad; stored as ``phase_cycles`` in [0, 1)).
+    mod_index_rad : float, optional
+        Telemetry modulation index ``m`` (rad; stored as ``mod_cycles = m / (2 pi)``).
+    symbol_rate_hz : float, optional
+        Telemetry symbol rate (Hz); 0: an unmodulated tone.
+    symbol_seed : int, optional
+        The seed of the symbol stream (:func:`symbol`).
+    """
 
     def __init__(self, freq_hz: float, delay: DelayPolynomial, amplitude: float,
                  frac_freq_offset: float, phase_rad: float, mod_index_rad: float = 0.0,
@@ -265,6 +369,7 @@ class SkyTone:
 
 @cached_njit
 def _add_noise(rng, sigma, out):
+    """``out[n] += sigma (N1 + j N2)``, the normals drawn real part first."""
     for n in range(out.size):
         re = rng.standard_normal()
         im = rng.standard_normal()
@@ -276,5 +381,15 @@ def add_thermal_noise(out: np.ndarray, rng: np.random.Generator, variance: float
     in place: real and imaginary parts ``N(0, variance / 2)`` taken alternately from
     ``rng.standard_normal`` (numba's implementation of numpy's ziggurat on ``rng``'s bit
     generator: the same numbers as ``rng.standard_normal(2 * out.size)``, tested, without the
-    temporary arrays)."""
+    temporary arrays).
+
+    Parameters
+    ----------
+    out : numpy.ndarray
+        complex128 samples, added to in place.
+    rng : numpy.random.Generator
+        The noise stream (advanced by ``2 * out.size`` normals).
+    variance : float
+        ``E|n|^2`` per complex sample (>= 0).
+    """
     _add_noise(rng, math.sqrt(variance / 2.0), out)
