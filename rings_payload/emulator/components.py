@@ -16,8 +16,22 @@ from rings_payload.signal.sky import SkyTone
 
 
 def telemetry(scn, k: int) -> dict:
-    """SkyTone arguments of tone ``k``'s telemetry (none unless ``modulation = pm-bpsk``);
-    the data stream is the transmitter's, the same at both stations."""
+    """:class:`~rings_payload.signal.sky.SkyTone` arguments of tone ``k``'s telemetry.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
+    k : int
+        Tone index in ``scn.tones``.
+
+    Returns
+    -------
+    dict
+        Empty unless the tone's ``modulation`` is ``"pm-bpsk"``; then ``mod_index_rad``,
+        ``symbol_rate_hz`` and ``symbol_seed = (seed * 1000003 + k) mod 2^62`` (``seed``
+        the scenario's): the transmitter's data stream, the same at both stations.
+    """
     t = scn.tones[k]
     if t.modulation != "pm-bpsk":
         return {}
@@ -27,15 +41,39 @@ def telemetry(scn, k: int) -> dict:
 
 def sky_components(scn, k: int, delay, amplitude: float,
                    phase_rad: float) -> tuple[list[SkyTone], list[float]]:
-    """What a station (through its light-time model ``delay``) receives of tone ``k``, as
-    :class:`~rings_payload.signal.sky.SkyTone` components and their offsets from the tone's
-    frequency (Hz).  A carrier (plain or with telemetry) is one component.  A noise source
-    (``modulation = "noise"``, quasar-like) is ``noise_lines`` lines of equal power at
-    frequencies uniform over ``noise_bandwidth_hz`` about the tone and with uniform random
-    phases, drawn from the scenario's seed and the tone's index: the same emission at both
-    stations, each delayed by its own light time; by the central limit theorem a
-    Gaussian, noise-like signal with a flat band (its lines do not fall on a grid, so its
-    autocorrelation has no repeat within a session)."""
+    """What a station receives of tone ``k``, as sky components.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
+    k : int
+        Tone index.
+    delay : DelayPolynomial
+        The station's true light-time model ``dtau(t)``.
+    amplitude : float
+        The tone's total amplitude, ``sqrt(SNR)`` in the noise units of the receiver path.
+    phase_rad : float
+        The transmitter's phase of the tone.
+
+    Returns
+    -------
+    components : list of SkyTone
+        With the spacecraft oscillator's offset ``[target].frac_freq_offset``.
+    offsets_hz : list of float
+        Each component's frequency offset from the tone's ``freq_hz``.
+
+    Notes
+    -----
+    A carrier (plain or with telemetry, :func:`telemetry`) is one component at offset 0.
+    A noise source (``modulation = "noise"``, quasar-like) is ``noise_lines`` lines of
+    amplitude ``amplitude / sqrt(noise_lines)`` (equal power, the same total), at offsets
+    uniform over ``+/- noise_bandwidth_hz / 2`` and with phases ``phase_rad`` plus a
+    uniform draw, drawn from ``SeedSequence(seed, spawn_key=(0x9A5A, k))``: the same
+    emission at both stations, each delayed by its own light time; by the central limit
+    theorem a Gaussian, noise-like signal with a flat band (its lines do not fall on a
+    grid, so its autocorrelation has no repeat within a session).
+    """
     t = scn.tones[k]
     y = scn.target.frac_freq_offset
     if t.modulation != "noise":

@@ -57,6 +57,7 @@ DATATYPE_BITS = {"ci16_le": 16, "ci8": 8, "cf32_le": None}
 
 @cached_njit
 def _mix_dump(x, psi_cycles, dec, out):
+    """``out[m] = mean_i x[m D + i] exp(-2 pi j psi[m D + i])``, ``i < D``: mix and dump."""
     for m in range(out.size):
         acc = 0.0 + 0.0j
         for i in range(dec):
@@ -68,7 +69,34 @@ def _mix_dump(x, psi_cycles, dec, out):
 
 @dataclass
 class FastReceiver:
-    """One tone channel of the fast receiver (see module docstring)."""
+    """One tone channel of the fast receiver (see module docstring).
+
+    Parameters
+    ----------
+    channel_rate_hz : float
+        Output sample rate ``f_s``.
+    decimation : int
+        ``D``, input samples integrated per output sample.
+    nco : NcoModel
+        The channel's NCO (the phase removed, logged as ``rings:nco``).
+    datatype : str
+        The recording's ``core:datatype``: ``ci16_le`` or ``ci8`` (requantised), or
+        ``cf32_le`` (stored as complex64, no requantiser).
+    agc_rms_fraction : float
+        The output AGC's target: per-component RMS as a fraction of full scale
+        ``2^(b-1) - 1``.
+    input_power : float
+        Mean ``|x|^2`` per output sample (signal plus noise) the AGC settles on.
+    t0_s : float
+        Station time of output sample 0.
+    adc_efficiency : float
+        ``eta`` of the ADC's quantiser, reported in the metadata.
+    scale : float, optional
+        The requantiser's gain, counts per unit; set at the first :meth:`record` when
+        None.
+    counters : dict
+        ``saturated_components`` and ``samples``, as recorded so far.
+    """
 
     channel_rate_hz: float
     decimation: int
@@ -83,26 +111,82 @@ class FastReceiver:
 
     @property
     def input_rate_hz(self) -> float:
+        """``f_s D``, the rate the sky is synthesised at."""
         return self.channel_rate_hz * self.decimation
 
     def input_times(self, m0: int, count: int) -> np.ndarray:
-        """Station times of the input samples feeding output samples ``m0 .. m0+count-1``."""
+        """Station times of the input samples feeding output samples ``m0 .. m0+count-1``.
+
+        Parameters
+        ----------
+        m0 : int
+            First output sample.
+        count : int
+            Number of output samples.
+
+        Returns
+        -------
+        ndarray of float64
+            ``count D`` times ``t0_s + (n - (D - 1) / 2) / (f_s D)``, ``n = m0 D ..
+            (m0 + count) D - 1``: the window of output sample ``m`` is centred on
+            ``t0_s + m / f_s``.
+        """
         n = np.arange(m0 * self.decimation, (m0 + count) * self.decimation, dtype=float)
         return self.t0_s + (n - 0.5 * (self.decimation - 1)) / self.input_rate_hz
 
     def output_times(self, m0: int, count: int) -> np.ndarray:
+        """Station times ``t0_s + m / f_s`` of output samples ``m0 .. m0+count-1``.
+
+        Parameters
+        ----------
+        m0 : int
+            First output sample.
+        count : int
+            Number of output samples.
+
+        Returns
+        -------
+        ndarray of float64
+        """
         return self.t0_s + np.arange(m0, m0 + count, dtype=float) / self.channel_rate_hz
 
     def process(self, sky: np.ndarray, t_in: np.ndarray) -> np.ndarray:
-        """Mix, decimate and requantise one block of input samples (at station times
-        ``t_in``); returns what the recording stores."""
+        """Mix, decimate and requantise one block of input samples.
+
+        Parameters
+        ----------
+        sky : ndarray of complex
+            Input samples, a whole number ``D`` per output sample (a remainder is ignored).
+        t_in : ndarray
+            Their station times (:meth:`input_times`), where the NCO phase is evaluated.
+
+        Returns
+        -------
+        ndarray
+            What the recording stores (:meth:`record`) of ``mean_D(sky exp(-2 pi j
+            psi(t_in)))``.
+        """
         out = np.empty(sky.size // self.decimation, dtype=np.complex128)
         _mix_dump(np.ascontiguousarray(sky, dtype=np.complex128), self.nco.cycles(t_in),
                   self.decimation, out)
         return self.record(out)
 
     def record(self, out: np.ndarray) -> np.ndarray:
-        """Requantise channel-rate samples (already mixed and decimated)."""
+        """Requantise channel-rate samples (already mixed and decimated).
+
+        Parameters
+        ----------
+        out : ndarray of complex128
+            Channel-rate samples, in the units where the tone amplitude is ``sqrt(SNR)``.
+
+        Returns
+        -------
+        ndarray
+            ``cf32_le``: the samples as complex64.  Otherwise the interleaved integer
+            components of :func:`firmware_model.requant.requantise` at ``scale``; the first
+            call sets ``scale = agc_rms_fraction (2^(b-1) - 1) / sqrt(input_power / 2)``
+            and it is held from then on (saturations counted).
+        """
         self.counters["samples"] += out.size
         bits = DATATYPE_BITS[self.datatype]
         if bits is None:
@@ -115,6 +199,8 @@ class FastReceiver:
         return q
 
     def meta(self) -> dict:
+        """The ``rings:receiver`` object of the channel (``model = "fast"``, its rates,
+        scale, AGC level, ``noise_variance_ratio`` 1 and counters)."""
         return {
             "model": "fast",
             "description": "channel-rate synthesis: NCO, integrate-and-dump decimator, ADC loss "
@@ -140,9 +226,41 @@ def _dump(x, dec, out):
 
 
 def fast_channel(model, j: int, k: int, w: RecordingWriter, progress=None) -> dict:
-    """Station ``j``'s channel of tone ``k`` through the fast receiver (channel-rate
-    synthesis) into ``w``; returns ``rings:receiver``, ``rings:nco``, captures and
-    annotations, as :func:`~rings_payload.emulator.payload.run_station` does per channel."""
+    """Station ``j``'s channel of tone ``k`` through the fast receiver, into ``w``.
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model.
+    j : int
+        Station index.
+    k : int
+        Tone index.
+    w : RecordingWriter
+        The channel's writer (samples only; the caller finishes it).
+    progress : callable, optional
+        Told of the output samples written, per block.
+
+    Returns
+    -------
+    dict
+        ``receiver`` (``rings:receiver``), ``nco`` (``rings:nco``), ``captures`` (one, at
+        global index 0) and ``annotations`` (none), as
+        :func:`~rings_payload.emulator.payload.run_station` gives per channel.
+
+    Notes
+    -----
+    ``round(duration_s f_s)`` output samples, from station time 0.  In units where the
+    tone's amplitude is ``sqrt(SNR)`` (SNR per sample from the link budget), the thermal
+    noise has variance ``1 / eta`` per output sample (the ADC loss, module docstring; 0
+    without ``[noise].thermal``), drawn after the dump from the stream
+    ``model.noise_rng(j, k)``; the AGC settles on ``SNR + 1 / eta``.  The NCO follows the
+    predicts (:meth:`~rings_payload.recording.nco.NcoModel.from_predicts`, from station
+    time 0, segments of ``nco_update_s``).  With an interferer on this tone
+    (``[faults].rfi_*``), everything is synthesised at the input rate with noise of
+    variance ``D / eta`` per input sample and mixed and dumped by
+    :meth:`FastReceiver.process`.
+    """
     scn = model.scenario
     rcv = scn.receiver
     fs, dec, T = rcv.channel_rate_hz, rcv.decimation, scn.duration_s

@@ -63,8 +63,21 @@ class Faults:
         return jumps if self.hits(j) and (jumps[0] or jumps[2]) else None
 
     def gnss_visible(self, j: int, k_s: np.ndarray) -> np.ndarray:
-        """Mask of the 1PPS comparisons (GNSS seconds ``k_s``) station ``j`` makes: all but
-        those inside the GNSS outage."""
+        """Mask of the 1PPS comparisons station ``j`` makes.
+
+        Parameters
+        ----------
+        j : int
+            Station index.
+        k_s : ndarray
+            GNSS seconds of the comparisons.
+
+        Returns
+        -------
+        ndarray of bool
+            True except, at the faulty station, inside the outage ``gnss_outage_start_s
+            <= k < gnss_outage_start_s + gnss_outage_s``.
+        """
         fl = self.table
         if not (self.hits(j) and fl.gnss_outage_s > 0):
             return np.ones(np.shape(k_s), dtype=bool)
@@ -77,7 +90,20 @@ class Faults:
         return 10.0 ** (db / 20.0) if self.hits(j) and db else 1.0
 
     def delivers(self, j: int, tone_name: str) -> bool:
-        """False for the channel the faulty station does not deliver."""
+        """Whether station ``j`` delivers the recording of tone ``tone_name``.
+
+        Parameters
+        ----------
+        j : int
+            Station index.
+        tone_name : str
+            The tone's name.
+
+        Returns
+        -------
+        bool
+            False only for ``[faults].missing_channel`` at the faulty station.
+        """
         return not (self.hits(j) and tone_name == self.table.missing_channel)
 
     def rfi_tone(self, j: int) -> str | None:
@@ -86,11 +112,29 @@ class Faults:
 
     def rfi_carrier(self, model, j: int, snr_tone: float,
                     rng: np.random.Generator) -> tuple[float, float, float]:
-        """The interferer near tone ``rfi_tone`` at station ``j``: ``(offset_hz, amplitude,
-        phase_cycles)``.  Its offset from the tone's nominal frequency in the station frame is
-        ``rfi_offset_hz`` from the tone as received at mid-session (the interferer itself has
-        no Doppler); its amplitude is ``sqrt(SNR_tone 10^(rfi_power_db/10))`` in the units
-        where the tone's is ``sqrt(SNR_tone)``; its phase is ``rng``'s next uniform draw."""
+        """The interferer near tone ``rfi_tone`` at station ``j``.
+
+        Parameters
+        ----------
+        model : SessionModel
+            The session model (the station's predicts give the tone's Doppler).
+        j : int
+            Station index.
+        snr_tone : float
+            The tone's SNR per channel sample, linear.
+        rng : numpy.random.Generator
+            The station's fault stream (:meth:`rng`); one uniform draw is taken.
+
+        Returns
+        -------
+        offset_hz, amplitude, phase_cycles : float
+            The interferer's frequency relative to the tone's nominal frequency ``f`` in
+            the station frame, ``rfi_offset_hz - f dtau_pred'(T/2)``: ``rfi_offset_hz``
+            from the tone as received at mid-session, by the predicts (the interferer
+            itself has no Doppler); its amplitude ``sqrt(snr_tone 10^(rfi_power_db/10))``
+            in the units where the tone's is ``sqrt(snr_tone)``; its phase, uniform in
+            [0, 1) cycles.
+        """
         scn = model.scenario
         k = [t.name for t in scn.tones].index(self.table.rfi_tone)
         rate = float(model.predicts[j](np.array([0.5 * scn.duration_s]), deriv=1)[0])
@@ -99,16 +143,49 @@ class Faults:
         return offset, amp, float(rng.uniform(0.0, 1.0))
 
     def downlink(self, j: int, channels: int, rng: np.random.Generator) -> Downlink:
-        """Station ``j``'s downlink, losing and corrupting frames as the table says."""
+        """Station ``j``'s downlink, losing and corrupting frames as the table says.
+
+        Parameters
+        ----------
+        j : int
+            Station index.
+        channels : int
+            Number of tone channels (one counter set each).
+        rng : numpy.random.Generator
+            The station's fault stream, drawn from frame by frame.
+
+        Returns
+        -------
+        Downlink
+            With ``frame_drop_probability`` and ``frame_corrupt_probability`` at the
+            faulty station, 0 and 0 (a perfect link) elsewhere.
+        """
         hit = self.hits(j)
         return Downlink(self.table.frame_drop_probability if hit else 0.0,
                         self.table.frame_corrupt_probability if hit else 0.0, rng, channels)
 
 
 class Downlink:
-    """Frames between the onboard buffer and the ground: each is lost with probability
-    ``drop_p``, else gets one flipped bit (uniform over the frame) with probability
-    ``flip_p``; per-channel counters of both go into the recordings' counters."""
+    """Frames between the onboard buffer and the ground.
+
+    Each frame is lost with probability ``drop_p``, else gets one flipped bit (uniform over
+    the frame) with probability ``flip_p``; per-channel counters of both go into the
+    recordings' counters.
+
+    Parameters
+    ----------
+    drop_p, flip_p : float
+        Loss and corruption probabilities per frame.
+    rng : numpy.random.Generator
+        The draws (none taken for a probability of 0).
+    channels : int
+        Number of channels, for the counters.
+
+    Attributes
+    ----------
+    counters : list of dict
+        Per channel: ``frames_dropped_on_link``, ``frames_corrupted_on_link``.
+    """
 
     def __init__(self, drop_p: float, flip_p: float, rng: np.random.Generator, channels: int):
         self.drop_p, self.flip_p, self.rng = drop_p, flip_p, rng
@@ -116,7 +193,28 @@ class Downlink:
                          for _ in range(channels)]
 
     def send(self, k: int, raw: bytes) -> bytes | None:
-        """What the ground receives of channel ``k``'s frame ``raw`` (None: lost)."""
+        """What the ground receives of channel ``k``'s frame ``raw``.
+
+        Parameters
+        ----------
+        k : int
+            Channel (tone) index.
+        raw : bytes
+            The frame as sent.
+
+        Returns
+        -------
+        bytes or None
+            None where the frame is lost; otherwise the frame, with one bit flipped where
+            it is corrupted (bit ``b`` uniform over ``8 len(raw)``: byte ``b // 8``, bit
+            ``b % 8``).
+
+        Notes
+        -----
+        Draws, in order: one uniform for the loss (if ``drop_p``), then, for a frame not
+        lost, one for the corruption (if ``flip_p``) and, if corrupted, one integer for
+        the bit.
+        """
         if self.drop_p and self.rng.random() < self.drop_p:
             self.counters[k]["frames_dropped_on_link"] += 1
             return None

@@ -27,12 +27,40 @@ COUNTER_LEAD_S = 60.0  # the counter was started this long before the first 1PPS
 
 
 def recording_base(scn: Scenario, j: int, k: int) -> str:
-    """File name stem of station ``j``'s recording of tone ``k``: ``SESSION_STATION_TONE``."""
+    """File name stem of station ``j``'s recording of tone ``k``.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
+    j, k : int
+        Station and tone indices.
+
+    Returns
+    -------
+    str
+        ``SESSION_STATION_TONE`` (``[session].name``, station id, tone name).
+    """
     return f"{scn.session.name}_{scn.stations[j].id}_{scn.tones[k].name}"
 
 
 def output_paths(scn: Scenario, out_dir: Path) -> list[Path]:
-    """Every file :func:`~rings_payload.emulator.session.generate` writes into ``out_dir``."""
+    """Every file :func:`~rings_payload.emulator.session.generate` may write.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
+    out_dir : Path
+        The output folder.
+
+    Returns
+    -------
+    list of Path
+        The collection, ``truth.h5``, and the data and metadata files of every station and
+        tone (an undelivered channel's included: the list is what is checked for existing
+        outputs before anything is written).
+    """
     paths = [out_dir / f"{scn.session.name}.sigmf-collection", out_dir / "truth.h5"]
     for j in range(len(scn.stations)):
         for k in range(len(scn.tones)):
@@ -42,9 +70,34 @@ def output_paths(scn: Scenario, out_dir: Path) -> list[Path]:
 
 def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, start_s: float,
                  receiver: dict, nco: dict, pps: dict) -> dict:
-    """The SigMF ``global`` object of station ``j``'s recording of tone ``k``: core fields
-    and the ``rings`` extension, from the ground's knowledge only (module docstring);
-    ``receiver``, ``nco`` and ``pps`` come from the receiver path that made the samples."""
+    """The SigMF ``global`` object of station ``j``'s recording of tone ``k``.
+
+    Core fields and the ``rings`` extension, from the ground's knowledge only (module
+    docstring).
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model; only its ground knowledge is written (``eph_ground``,
+        ``target_prior``, the scenario's declared sigmas).
+    j, k : int
+        Station and tone indices.
+    sample_rate_hz : float
+        ``core:sample_rate``.
+    start_s : float
+        ``rings:time.start_s``: station time of global index 0.
+    receiver, nco : dict
+        ``rings:receiver`` and ``rings:nco``, from the receiver path that made the
+        samples.
+    pps : dict
+        ``rings:time.gnss_1pps`` (:func:`pps_meta`).
+
+    Returns
+    -------
+    dict
+        The fields besides those the writer sets (``core:datatype``, ``core:version``,
+        ``core:sha512``, ``core:num_channels``).
+    """
     scn = model.scenario
     st, tone = scn.stations[j], scn.tones[k]
     grid = model.eph_ground[j].t_s
@@ -84,8 +137,26 @@ def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, star
 
 
 def pps_meta(model: SessionModel, j: int, latches: dict | None = None) -> dict:
-    """``rings:time.gnss_1pps``: the timestamp unit's latched counter words (the ground
-    converts them), or, without ``latches``, the comparisons themselves."""
+    """``rings:time.gnss_1pps`` of station ``j``.
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model (its 1PPS comparisons ``pps[j]``, the GNSS class and sigma).
+    j : int
+        Station index.
+    latches : dict, optional
+        :func:`latches_for`'s latched counter words (the ground converts them); without
+        them the comparisons themselves (``offset_s``: station clock reading minus GNSS
+        time).
+
+    Returns
+    -------
+    dict
+        ``class``, ``sigma_s``, ``t_s`` (GNSS seconds), ``convention`` and the latch fields
+        or ``offset_s``.  Without comparisons (a perfect clock, or no GNSS): class
+        ``"none"``, ``sigma_s`` None and empty lists.
+    """
     pps = model.pps[j]
     cls = model.scenario.clock.gnss if pps is not None else "none"
     d = {"class": cls, "sigma_s": model.gnss_sigma_s if pps is not None else None,
@@ -101,7 +172,19 @@ def pps_meta(model: SessionModel, j: int, latches: dict | None = None) -> dict:
 
 
 def signal_meta(tone) -> dict:
-    """``rings:signal``: what the channel holds (the correlators pick their channels by it)."""
+    """``rings:signal``: what the channel holds (the correlators pick their channels by it).
+
+    Parameters
+    ----------
+    tone : Tone
+        The tone's section of the scenario.
+
+    Returns
+    -------
+    dict
+        ``{"kind": "noise", "bandwidth_hz", "lines"}``, ``{"kind": "pm-bpsk",
+        "mod_index_rad", "symbol_rate_hz"}`` or ``{"kind": "carrier"}``.
+    """
     if tone.modulation == "noise":
         return {"kind": "noise", "bandwidth_hz": tone.noise_bandwidth_hz,
                 "lines": tone.noise_lines}
@@ -112,9 +195,34 @@ def signal_meta(tone) -> dict:
 
 
 def latches_for(model, j: int, counter_rate_hz: float, t0_s: float) -> dict | None:
-    """The 1PPS latches of station ``j``'s timestamp unit (None without GNSS comparisons):
-    the counter runs at ``counter_rate_hz`` (the ADC rate) with station time ``t0_s`` at
-    the counter value ``counter_at_t0``."""
+    """The 1PPS latches of station ``j``'s timestamp unit.
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model (its comparisons ``(k_s, offset_s)``).
+    j : int
+        Station index.
+    counter_rate_hz : float
+        The counter's rate (the ADC rate).
+    t0_s : float
+        Station time at the counter value ``counter_at_t0``.
+
+    Returns
+    -------
+    dict or None
+        ``latch`` (the words, Python ints, Q64.F), ``frac_bits``, ``counter_at_t0``,
+        ``t0_s``, ``counter_rate_hz`` and ``quantisation_rms_s``; None without GNSS
+        comparisons.
+
+    Notes
+    -----
+    Each edge of GNSS second ``k`` is at station time ``k + offset_k`` and latches
+    ``floor((counter_at_t0 + (T_edge - t0_s) counter_rate_hz) 2^F)``
+    (:func:`firmware_model.timestamp.latch`, ``F`` = ``timestamp_frac_bits``).  The
+    counter is taken to have started :data:`COUNTER_LEAD_S` before the first comparison:
+    ``counter_at_t0 = round((pps_margin_s + COUNTER_LEAD_S) counter_rate_hz)``.
+    """
     pps = model.pps[j]
     if pps is None:
         return None

@@ -100,12 +100,37 @@ class SessionModel:
         return [s.id for s in self.scenario.stations]
 
     def noise_rng(self, j: int, k: int) -> np.random.Generator:
-        """A new generator on the thermal-noise stream of station ``j``, tone ``k``."""
+        """A new generator on the thermal-noise stream of station ``j``, tone ``k``.
+
+        Parameters
+        ----------
+        j, k : int
+            Station and tone indices.
+
+        Returns
+        -------
+        numpy.random.Generator
+            ``default_rng(noise_seeds[j * n_tones + k])``, from the start of its stream
+            on every call.
+        """
         return np.random.default_rng(self.noise_seeds[j * len(self.scenario.tones) + k])
 
 
 def make_target(scn: Scenario) -> Target:
-    """The true target of a scenario (``[target].kind``)."""
+    """The true target of a scenario (``[target].kind``).
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
+
+    Returns
+    -------
+    Target
+        ``"sel1"``: the Sun-Earth L1 point (DE421) tabulated over emission times from
+        ``-MARGIN_S - 60`` to ``duration_s + MARGIN_S + 60`` s; ``"fixed"``: a fixed ECI
+        point at ``ra_deg``, ``dec_deg``, ``range_m``.
+    """
     tg = scn.target
     if tg.kind == "sel1":  # emission times: ~5 s light time before the span
         return SEL1Target(scn.epoch, -MARGIN_S - 60.0, scn.duration_s + MARGIN_S + 60.0)
@@ -113,13 +138,59 @@ def make_target(scn: Scenario) -> Target:
 
 
 def delay_model(eph, target, ref, t_lo, t_hi) -> DelayPolynomial:
-    """The light-time delay of a station (``eph``) relative to ``ref``, as a piecewise
-    Chebyshev model over station times ``[t_lo, t_hi]``."""
+    """The light-time delay of a station relative to a reference, as a Chebyshev model.
+
+    Parameters
+    ----------
+    eph : Ephemeris
+        The station's orbit.
+    target : Target
+        The emitter.
+    ref : DelayReference
+        The common reference of both stations' delays.
+    t_lo, t_hi : float
+        The span of reception times covered, s.
+
+    Returns
+    -------
+    DelayPolynomial
+        ``dtau(t) = tau(t) - tau_ref``
+        (:func:`~rings_payload.geometry.lighttime.relative_delay_s`) on intervals of 1 s,
+        degree 6 (the defaults of
+        :meth:`~rings_payload.geometry.delaypoly.DelayPolynomial.fit`).
+
+    Notes
+    -----
+    ``t`` is the time of the ephemeris: true time for the truth, and the same axis for the
+    predicts, which the payload evaluates at its station time.
+    """
     return DelayPolynomial.fit(lambda t: relative_delay_s(eph, target, ref, t), t_lo, t_hi)
 
 
 def build(scn: Scenario) -> SessionModel:
-    """Geometry, truth and the ground's knowledge for a scenario (no files)."""
+    """Geometry, truth and the ground's knowledge for a scenario (no files).
+
+    Parameters
+    ----------
+    scn : Scenario
+        The validated scenario; its seed fixes every random draw.
+
+    Returns
+    -------
+    SessionModel
+
+    Notes
+    -----
+    ``SeedSequence(seed)`` is spawned into six streams, in this order: OD errors, target
+    prior, transmitter phases, thermal noise (then one per station and tone), clocks, GNSS
+    comparisons.  The ground's orbit of each station starts from the true initial state
+    plus a Gaussian error of ``od_error_m / sqrt(3)`` per position axis and that times the
+    circular mean motion per velocity axis, and is tabulated every
+    :data:`EPHEMERIS_STEP_S` from ``-MARGIN_S`` to at least ``duration_s + MARGIN_S``.  The
+    delay models (true and predicted, each relative to its own reference: station 1 at
+    ``t = 0``) cover ``[-2, duration_s + 2]`` s.  The link budgets use the range at
+    ``t = 0``.
+    """
     root = np.random.SeedSequence(scn.seed)
     ss_od, ss_target, ss_tx, ss_noise, ss_clock, ss_gnss = root.spawn(6)
     T = scn.duration_s
@@ -166,7 +237,7 @@ def build(scn: Scenario) -> SessionModel:
 
 def _clocks(scn: Scenario, faults: Faults, ss_clock, ss_gnss):
     """Each station's clock and its 1PPS comparisons (the faults' clock jumps and GNSS
-    outage applied)."""
+    outage applied); a station with no clock error of any kind gets None and None."""
     ck = scn.clock
     h = clock_presets.get(ck.preset, "[clock].preset").h
     sigma = ck.gnss_sigma_s

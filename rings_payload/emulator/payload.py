@@ -48,9 +48,26 @@ from rings_payload.signal.sky import add_thermal_noise, add_tones
 
 
 class AnalogInput:
-    """The signal at station ``j``'s ADC: every sky component of every tone at its IF, the
-    interferer of the faults, thermal noise (drawn from ``rng``); blocks of ADC samples in
-    order (step 2)."""
+    """The signal at station ``j``'s ADC (step 2), in blocks of ADC samples in order.
+
+    Every sky component of every tone at its IF, the interferer of the faults, and thermal
+    noise.
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model (true delay, clock, transmitter phases).
+    j : int
+        Station index.
+    plan : StationPlan
+        The station's tuning and timing (:func:`~rings_payload.emulator.plan.plan_station`).
+    snr : list of float
+        Per tone, the SNR per channel sample (linear): tone ``k``'s amplitude is
+        ``sqrt(snr[k])``.
+    rng : numpy.random.Generator
+        The thermal-noise stream (one per station: all tones share the ADC), drawn from
+        in sample order.
+    """
 
     def __init__(self, model, j: int, plan: StationPlan, snr: list[float], rng):
         scn = model.scenario
@@ -66,12 +83,39 @@ class AnalogInput:
         self.rfi = None
 
     def add_rfi(self, if_hz: float, amplitude: float, phase_cycles: float) -> None:
-        """A fixed-frequency carrier at ``if_hz`` (station frame) on top of the sky."""
+        """Add a fixed-frequency carrier at ``if_hz`` (station frame) on top of the sky.
+
+        Parameters
+        ----------
+        if_hz : float
+            Its frequency relative to the first LO, Hz.
+        amplitude : float
+            Its amplitude, in the units where tone ``k``'s is ``sqrt(SNR_k)``.
+        phase_cycles : float
+            Its phase at ADC sample 0, cycles.
+        """
         self.rfi = (if_hz, amplitude, phase_cycles)
 
     def block(self, n0: int, count: int) -> np.ndarray:
-        """ADC samples ``n0 .. n0 + count - 1``, complex, in units where tone ``k``'s amplitude
-        is ``sqrt(SNR_k)``."""
+        """The analog input at ADC samples ``n0 .. n0 + count - 1``.
+
+        Parameters
+        ----------
+        n0 : int
+            First ADC sample (blocks must come in order: the noise stream is sequential).
+        count : int
+            Number of samples.
+
+        Returns
+        -------
+        ndarray of complex128
+            In units where tone ``k``'s amplitude is ``sqrt(SNR_k)``: the tones at station
+            times ``T_n = t_adc0_s + n / f_adc``
+            (:func:`~rings_payload.signal.sky.add_tones`, the clock applied), the
+            interferer ``a exp(2 pi j (phi + frac(n f_if / f_adc)))``, and circular
+            Gaussian noise of variance ``D`` per sample (``[noise].thermal``), so that the
+            SNR per channel sample is ``SNR_k``.
+        """
         plan, D = self.plan, self.plan.config.decimation
         out = np.zeros(count, dtype=np.complex128)
         add_tones(out, self.comps, plan.t_adc0_s, plan.adc_rate_hz, n0, self.clock,
@@ -122,7 +166,20 @@ class ClipMonitor:
         self.limit = invalid_clip_fraction * 2 * frame_samples * D
 
     def count(self, n0: int, x: np.ndarray) -> None:
-        """Count the clipped components of ADC block ``x`` (first sample ``n0``) per frame."""
+        """Count the clipped components of an ADC block per frame.
+
+        Parameters
+        ----------
+        n0 : int
+            ADC index of the block's first sample.
+        x : ndarray of complex128
+            The block's analog input (before the ADC gain).
+
+        Notes
+        -----
+        A component clips where ``x adc_gain >= 1`` or ``< -1``; the counts are summed
+        per frame window (class docstring) into :attr:`clipped`.
+        """
         FD = self.F * self.D
         counts = np.zeros(x.size // FD + 2, dtype=np.int64)
         f_lo = _clipped_per_window(x, self.gain, n0, self.w0, float(FD), counts)
@@ -135,16 +192,32 @@ class ClipMonitor:
 
 
 def settled_receiver(cfg, adc_gain: float, schedules, x_settle: np.ndarray):
-    """The station receiver with its output AGC settled (step 3): a probe receiver digitises
-    ``x_settle`` (the scan's first ``(k0 + settle_outputs) D`` input samples), each channel's
-    gain word is settled on its FIR output there
-    (:func:`firmware_model.receiver.settle_gain`), and a fresh receiver holds those words
-    from the first recorded sample on.
+    """The station receiver with its output AGC settled (step 3).
+
+    A probe receiver digitises ``x_settle``, each channel's gain word is settled on its FIR
+    output there (:func:`firmware_model.receiver.settle_gain`), and a fresh receiver holds
+    those words from the first recorded sample on.
+
+    Parameters
+    ----------
+    cfg : FirmwareConfig
+        The firmware configuration.
+    adc_gain : float
+        The input AGC's gain (analog units to ADC full scale).
+    schedules : list of NcoSchedule
+        One NCO schedule per channel.
+    x_settle : ndarray of complex128
+        The scan's first ``(k0 + settle_outputs) D`` analog input samples (``k0`` the first
+        output, ``D`` the decimation), or fewer for a short scan.
 
     Returns
     -------
-    tuple
-        ``(receiver, gain_words, taps_int)``.
+    receiver : StationReceiver
+        Fresh (nothing processed yet), with the gain words held.
+    gain_words : list of int
+        Per channel, the requantiser's gain word (Q.16).
+    taps_int : ndarray
+        The FIR's integer taps.
     """
     probe = StationReceiver(cfg, adc_gain, schedules)
     levels = probe.adc(x_settle)
@@ -153,20 +226,46 @@ def settled_receiver(cfg, adc_gain: float, schedules, x_settle: np.ndarray):
 
 
 def scale_counts_per_unit(cfg, adc_gain: float, gain_word: int) -> float:
-    """A channel's small-signal gain, recorded counts per unit of analog amplitude (the
-    ``rings:receiver.scale_counts_per_unit`` the ground reads): ADC levels per unit times
-    the ADC gain, the LUT peak, the CIC gain after its shift, the FIR (unit DC gain) and the
-    requantiser's gain word (Q.16)::
+    """A channel's small-signal gain, recorded counts per unit of analog amplitude.
+
+    The ``rings:receiver.scale_counts_per_unit`` the ground reads: ADC levels per unit
+    times the ADC gain, the LUT peak, the CIC gain after its shift, the FIR (unit DC gain)
+    and the requantiser's gain word (Q.16)::
 
         scale = level_per_unit * adc_gain * lut_peak * cic_gain * G / 2^16
+
+    Parameters
+    ----------
+    cfg : FirmwareConfig
+        The firmware configuration.
+    adc_gain : float
+        The input AGC's gain.
+    gain_word : int
+        The channel's requantiser gain word ``G``.
+
+    Returns
+    -------
+    float
+        Counts per analog unit, for a tone inside the passband (quantisation and
+        saturation aside).
     """
     return (cfg.adc.level_per_unit * adc_gain * cfg.nco.peak * cfg.cic.gain
             * gain_word / 2.0 ** GAIN_FRAC_BITS)
 
 
 def run_station(model, j: int, writers: list[RecordingWriter | None], progress=None) -> dict:
-    """Emulate station ``j``'s payload into ``writers`` (one per tone; None for a channel the
-    payload does not deliver).
+    """Emulate station ``j``'s payload into ``writers`` (module docstring, steps 1 to 5).
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model.
+    j : int
+        Station index.
+    writers : list of RecordingWriter or None
+        One per tone; None for a channel the payload does not deliver.
+    progress : callable, optional
+        Told of the channel samples (ADC samples / ``D``) each block produced.
 
     Returns
     -------
@@ -210,6 +309,7 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
     monitor = ClipMonitor(plan, adc_gain, F, rx.invalid_clip_fraction)
 
     def deliver(items):
+        """Send the buffer's frames ``(k, raw)`` down the link to channel ``k``'s deframer."""
         for k, raw in items:
             if sinks[k] is not None and (got := link.send(k, raw)) is not None:
                 sinks[k].take(got)
@@ -248,7 +348,12 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
 
 def _channel_meta(scn, plan: StationPlan, k: int, adc_gain: float, gain_word: int, taps,
                   counters: dict, sink: ChannelSink, link: dict, buffer: dict) -> dict:
-    """``rings:receiver``, ``rings:nco``, captures and annotations of channel ``k``."""
+    """``rings:receiver``, ``rings:nco``, captures and annotations of channel ``k``.
+
+    Note: its ``sample_time_convention`` text reckons from the first capture's global
+    index, while the reader (and ``rings.sigmf-ext.md``) put global index ``g`` at
+    ``start_s + g / sample_rate``; the two agree where the first frame arrived (global
+    index 0)."""
     rx, cfg = scn.receiver, plan.config
     out_scale = scale_counts_per_unit(cfg, adc_gain, gain_word)
     rmeta = {

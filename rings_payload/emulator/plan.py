@@ -23,9 +23,29 @@ from rings_payload.scenario import firmware_config
 
 @dataclass
 class StationPlan:
-    """Station ``j``'s receiver for the session: its firmware configuration, ADC rate, first
-    LO, each tone's IF, the station time ``t_adc0_s`` of ADC sample 0, the ADC samples to run
-    and channel samples they give, and each channel's NCO schedule."""
+    """Station ``j``'s receiver for the session (:func:`plan_station`).
+
+    Attributes
+    ----------
+    config : FirmwareConfig
+        The firmware configuration of ``[receiver]``.
+    adc_rate_hz : float
+        ``f_adc = f_ch D``.
+    lo_freq_hz : float
+        The fixed first LO.
+    if_hz : list of float
+        Per tone, ``f_k - f_LO``.
+    t_adc0_s : float
+        Station time of ADC sample 0, ``-(k0 D + c0) / f_adc`` (``k0`` the first output,
+        ``c0`` the filters' centre offset): recorded sample ``m`` is then centred at
+        ``m / f_ch``.
+    n_adc : int
+        ADC samples to run, ``(k0 + n_out) D``.
+    n_out : int
+        Channel samples recorded, ``round(duration_s f_ch)``.
+    schedules : list of NcoSchedule
+        Per tone, the NCO's FTW schedule.
+    """
 
     config: FirmwareConfig
     adc_rate_hz: float
@@ -38,7 +58,34 @@ class StationPlan:
 
 
 def plan_station(model, j: int) -> StationPlan:
-    """Tuning, timing and NCO schedules of station ``j`` (see module docstring)."""
+    """Tuning, timing and NCO schedules of station ``j`` (see module docstring).
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model (the station's predicts drive the NCOs).
+    j : int
+        Station index.
+
+    Returns
+    -------
+    StationPlan
+
+    Raises
+    ------
+    ScenarioError
+        A tone's NCO frequency ``f_IF,k - f_k d dtau_pred / dT`` (checked at 9 times over
+        the scan) leaves ``+/-(f_adc / 2 - f_ch / 2)``: the channel would not fit inside
+        the ADC band.
+
+    Notes
+    -----
+    The NCO of tone ``k`` is quantised from the frequency law ``f_IF,k - f_k d dtau_pred /
+    dT`` at ``T_n = t_adc0_s + n / f_adc``, in intervals of ``round(nco_update_s f_adc)``
+    ADC samples (``ceil(n_adc / interval) + 1`` of them), and started on the predicted
+    phase: ``acc0 / 2^W = frac(f_IF,k t_adc0_s - f_k dtau_pred(t_adc0_s))``, so that
+    ``psi(T_0) = acc / 2^W - f_IF T_0 = -f_k dtau_pred(T_0)`` modulo 1.
+    """
     scn = model.scenario
     rx = scn.receiver
     cfg = firmware_config(rx)
@@ -75,6 +122,15 @@ def plan_station(model, j: int) -> StationPlan:
         f, fk = tone.freq_hz, if_hz[k]
 
         def freq_at(n, f=f, fk=fk):
+            """NCO frequency (Hz) at ADC sample ``n``: ``f_IF - f d dtau_pred / dT``.
+
+            Parameters
+            ----------
+            n : array_like
+                ADC sample positions (real), at station time ``t_adc0_s + n / f_adc``.
+            f, fk : float
+                The tone's sky frequency and IF (bound per tone).
+            """
             return fk - f * pred(t0 + np.asarray(n, dtype=float) / fs, deriv=1)
 
         # start the NCO on the predicted phase: acc/2^W - f_IF T = -f dtau_pred(T) at T_0

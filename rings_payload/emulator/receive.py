@@ -55,8 +55,29 @@ INPUT_SCALE = {"ci16_le": 2.0**-15, "ci8": 2.0**-7, "cf32_le": 1.0, "ci32_le": 2
 
 
 def load_config(path: Path) -> tuple[Receiver, list[dict]]:
-    """The receiver configuration file: its ``[receiver]`` section (the firmware fields of a
-    scenario's, checked against the same table) and its ``[[channels]]``."""
+    """Read a receiver configuration file (``RX.toml``, module docstring).
+
+    Parameters
+    ----------
+    path : Path
+        The TOML file.
+
+    Returns
+    -------
+    receiver : Receiver
+        Its ``[receiver]`` section, checked against the scenario's ``[receiver]`` table
+        (defaults filled in; ``model`` defaults to, and must be, ``"firmware"``).
+    channels : list of dict
+        Its ``[[channels]]``, checked against :data:`CHANNEL_FIELDS`: ``name``,
+        ``offset_hz``, ``drift_hz_per_s``.
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing or not TOML, has a table besides ``receiver`` and
+        ``channels``, a bad ``[receiver]`` value, no channel, a bad channel value, or two
+        channels of one name.
+    """
     try:
         raw = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError as e:
@@ -84,6 +105,7 @@ def load_config(path: Path) -> tuple[Receiver, list[dict]]:
 
 
 def _open_input(meta_path: Path) -> tuple[dict, Path, np.ndarray]:
+    """The input's metadata (schema-checked), data path and components, memory-mapped."""
     meta = load_meta(meta_path)
     check_schema(meta, meta_path)
     g = meta["global"]
@@ -107,7 +129,56 @@ def _open_input(meta_path: Path) -> tuple[dict, Path, np.ndarray]:
 
 def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
             station: str = "SDR", force: bool = False, progress=None) -> list[Path]:
-    """Run the receiver over the input; returns the written ``.sigmf-meta`` paths."""
+    """Run the bit-exact receiver over an external capture (module docstring).
+
+    Parameters
+    ----------
+    meta_path : str or Path
+        The input's ``.sigmf-meta``: one channel, datatype ``ci16_le``, ``ci8``,
+        ``cf32_le`` or ``ci32_le``, taken at the ADC rate (``core:sample_rate``).
+    config_path : str or Path
+        The receiver configuration (:func:`load_config`).
+    out_dir : str or Path
+        Output folder, created if missing; channel ``c`` is written as
+        ``INPUT_c.sigmf-meta/-data`` (``INPUT`` the input's name).
+    station : str
+        ``rings:station_id`` of the outputs.
+    force : bool
+        Overwrite existing outputs.
+    progress : callable, optional
+        Told of the input samples processed.
+
+    Returns
+    -------
+    list of Path
+        The ``.sigmf-meta`` files written, one per channel, in configuration order.
+
+    Raises
+    ------
+    RecordingError
+        The input is not a ``.sigmf-meta``, fails the schema, has another datatype, more
+        than one channel, no positive sample rate, a missing or truncated data file, a
+        bad ``core:datetime``, too few samples to fill the filters, or a non-finite sample.
+    ScenarioError
+        The configuration is bad, or a channel's frequency (offset plus drift over the
+        capture) reaches half the input rate.
+    OutputExistsError
+        An output exists and ``force`` is false.
+
+    Notes
+    -----
+    The input plays the analog signal: integers scaled by :data:`INPUT_SCALE` (to [-1,
+    1)), and the input AGC gain set so that the RMS per component of the first
+    :data:`AGC_SAMPLES` samples is ``adc_rms_fraction`` of full scale.  Each channel's NCO
+    follows ``offset_hz + drift_hz_per_s n / f_s`` (open loop, from phase 0; intervals of
+    ``nco_update_s`` rounded to whole ``nco_update_samples``).  Station time is the input's
+    time from ``captures[0].core:datetime`` (``epoch_utc``); recorded sample ``m`` is
+    centred at ``start_s + m / f_ch``, ``start_s = (k0 D + c0) / f_s``.  The ``rings:nco``
+    written has ``t_adc0_s = 0`` and ``if_hz = 0``: its phase is the whole phase applied.
+    The outputs carry no ``rings:session``, ephemeris or a-priori target, so
+    :func:`~rings_payload.recording.reader.open_recording` refuses them (``rings``
+    fields missing).
+    """
     meta_path, out_dir = Path(meta_path), Path(out_dir)
     if not meta_path.name.endswith(".sigmf-meta"):
         raise RecordingError(f"{meta_path}: not a .sigmf-meta file")
@@ -147,6 +218,15 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
                                 f"+/-{edge:g} Hz of the input's centre (rate {fs:g} Hz)")
 
         def freq(n, c=c):
+            """The channel's NCO frequency (Hz) at input sample ``n``.
+
+            Parameters
+            ----------
+            n : array_like
+                Input sample positions.
+            c : dict
+                The channel (bound per channel): ``offset_hz + drift_hz_per_s n / f_s``.
+            """
             return c["offset_hz"] + c["drift_hz_per_s"] * np.asarray(n, dtype=float) / fs
 
         schedules.append(NcoSchedule.from_frequency(cfg.nco, freq, fs, interval, n_int, 0.0))
@@ -156,6 +236,24 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     scale = INPUT_SCALE[g["core:datatype"]]
 
     def block(i0: int, count: int) -> np.ndarray:
+        """Input samples ``i0 .. i0+count-1`` as analog values (:data:`INPUT_SCALE`).
+
+        Parameters
+        ----------
+        i0 : int
+            First input sample.
+        count : int
+            Number of samples.
+
+        Returns
+        -------
+        ndarray of complex128
+
+        Raises
+        ------
+        RecordingError
+            A sample is not finite.
+        """
         r = np.asarray(raw[2 * i0: 2 * (i0 + count)], dtype=np.float64) * scale
         x = r[0::2] + 1j * r[1::2]
         if not np.all(np.isfinite(x)):

@@ -50,6 +50,23 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
     dict
         ``collection`` and ``truth`` paths, ``recordings`` (the metas written),
         ``samples_per_recording``, ``counters`` (per ``STATION/TONE``) and ``model``.
+
+    Raises
+    ------
+    OutputExistsError
+        ``out_dir`` is a file, or an output exists and ``force`` is false (checked before
+        anything is written).
+    ScenarioError
+        The firmware receiver cannot be tuned for a tone
+        (:func:`~rings_payload.emulator.plan.plan_station`).
+
+    Notes
+    -----
+    Every recording has ``rings:time.start_s = 0``: global index ``g`` is at station time
+    ``g / channel_rate_hz``.  Each gets a ``scan`` annotation over all its samples besides
+    the deframer's ``data loss`` ones.  A channel the faults leave undelivered is not
+    written (and not in the collection).  On an error the partial data files of the
+    station being emulated are removed.
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():

@@ -38,9 +38,12 @@ GRID_STEP_S = 0.5
 
 
 def _toml_of(scn) -> str:
+    """The scenario as TOML text (defaults included, unset optional floats left out), for
+    the root attribute ``scenario_toml``."""
     lines = []
 
     def val(v):
+        """``v`` as a TOML value (booleans, quoted strings, ``repr`` of numbers)."""
         if isinstance(v, bool):
             return "true" if v else "false"
         if isinstance(v, str):
@@ -61,8 +64,38 @@ def _toml_of(scn) -> str:
 
 
 def write_truth(path: Path, model, force: bool = False, events: dict | None = None) -> Path:
-    """``events``: what the payload really did, per recording (its counters), kept beside
-    the faults the scenario asked for (``/faults``)."""
+    """Write ``truth.h5`` (layout in the module docstring).
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (atomically).
+    model : SessionModel
+        The session model, truth included.
+    force : bool
+        Overwrite an existing file.
+    events : dict, optional
+        What the payload really did, per recording (its counters), kept beside the faults
+        the scenario asked for (``/faults`` attribute ``events_json``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false.
+
+    Notes
+    -----
+    The wavefront table is sampled every :data:`GRID_STEP_S` in station 1's true
+    reception time ``t1`` from -1 s to ``duration_s + 1`` s; for each, the true ``t2``
+    and emission time of the same wavefront, ``delay_s = t1 - t2``, ``theta_rad``
+    (:func:`~rings_payload.geometry.angle.theta_of`) and the baseline ``|X_2(t2) -
+    X_1(t1)|``, all from the true orbits and target.
+    """
     scn = model.scenario
     T = scn.duration_s
     t1 = np.arange(-1.0, T + 1.0 + GRID_STEP_S, GRID_STEP_S)
@@ -106,6 +139,24 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
 
 @dataclass
 class Truth:
+    """``truth.h5`` as the reports read it (:meth:`load`): the true delay and angle, the
+    link budgets' SNRs and the clocks' true time errors.
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    t1_s, delay_s, theta_rad : ndarray
+        The wavefront table: station 1's true reception times, ``t1 - t2``, theta.
+    snr_per_sample_db : dict
+        ``(station_id, tone_name) -> dB``, from the link budgets.
+    station_ids : list of str
+        In station index order.
+    clock_x : dict
+        ``station_id -> (t_s, x_s)`` (the true time error on its grid), or None for a
+        perfect clock.
+    """
+
     path: Path
     t1_s: np.ndarray
     delay_s: np.ndarray
@@ -116,6 +167,23 @@ class Truth:
 
     @classmethod
     def load(cls, path: str | Path) -> Truth:
+        """Read a ``truth.h5``.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file (:func:`write_truth`).
+
+        Returns
+        -------
+        Truth
+
+        Raises
+        ------
+        RecordingError
+            The file is missing, or lacks ``/wavefront``, ``/clock``, ``/link`` or
+            ``/stations`` entries, or is not HDF5.
+        """
         path = Path(path)
         try:
             with h5py.File(path, "r") as f:
@@ -136,7 +204,21 @@ class Truth:
         return cls(path, t1, d, th, snr, [sid for _, sid in sorted(ids)], clk)
 
     def clock_x_s(self, station_id: str, t_s):
-        """True clock time error of a station at ``t_s`` (0 for a perfect clock)."""
+        """True clock time error of a station.
+
+        Parameters
+        ----------
+        station_id : str
+            The station.
+        t_s : float or array_like
+            Times, s (true time; the clock's own grid).
+
+        Returns
+        -------
+        ndarray
+            ``x(t)``, station clock reading minus true time (s), by cubic spline through the
+            stored grid; zeros for a perfect clock or an unknown station.
+        """
         c = self.clock_x.get(station_id)
         if c is None:
             return np.zeros_like(np.asarray(t_s, dtype=float))
@@ -147,15 +229,53 @@ class Truth:
         self._theta = CubicSpline(self.t1_s, self.theta_rad)
 
     def delay_at(self, t1_s: float) -> float:
+        """True differential delay ``t1 - t2`` of the wavefront station 1 received at true
+        time ``t1_s`` (cubic spline through the table), s."""
         return float(self._delay(t1_s))
 
     def theta_at(self, t1_s: float) -> float:
+        """True near-field angle theta of that wavefront (cubic spline), rad."""
         return float(self._theta(t1_s))
 
     def snr_linear(self, station_id: str, tone_name: str) -> float:
+        """The link budget's SNR per channel sample of a station and tone, linear.
+
+        Parameters
+        ----------
+        station_id : str
+            The station.
+        tone_name : str
+            The tone.
+
+        Returns
+        -------
+        float
+            ``10^(snr_per_sample_db / 10)``.
+
+        Raises
+        ------
+        KeyError
+            No such station and tone in the file.
+        """
         return 10 ** (self.snr_per_sample_db[(station_id, tone_name)] / 10.0)
 
     def crlb_phase_rad(self, ids, tone_name: str, n_samples: int) -> float:
-        """``sqrt(sum_j 1/(2 N SNR_j))``: the CRLB of the differential phase of one tone,
-        ``(1/(N SNR))^(1/2)`` (paper eq. 28) when both stations have the same SNR."""
+        """The CRLB of the differential phase of one tone.
+
+        Parameters
+        ----------
+        ids : list of str
+            The stations (each contributes its own phase's bound).
+        tone_name : str
+            The tone.
+        n_samples : int
+            ``N``, the samples integrated per station.
+
+        Returns
+        -------
+        float
+            ``sqrt(sum_j 1 / (2 N SNR_j))``, rad: ``(1 / (N SNR))^(1/2)`` when both
+            stations have the same SNR, the paper's ``Var(dphi) >= 1 / (N SNR)``
+            (Sec. 4.1.5, the CRLB equation; Pourhomayoun and Fowler 2012).
+        """
         return math.sqrt(sum(1.0 / (2 * n_samples * self.snr_linear(s, tone_name)) for s in ids))
