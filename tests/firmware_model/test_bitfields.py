@@ -1,6 +1,6 @@
 """The table-driven header bit fields (firmware_model/bitfields.py) and its two tables: the
 RINGS frame header (firmware_model/framer.py) and the VDIF header
-(rings_payload/recording/vdif.py), the latter against baseband's own VDIF header layout."""
+(rings_payload/recording/vdif/header.py), the latter against baseband's own VDIF header layout."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """VDIF export (``rings export vdif``), read back with the independent reader baseband.
 
 The expected codes are computed here from the mapping documented in
-``rings_payload/recording/vdif.py`` (written again, not imported), and the decoded values
+``rings_payload/recording/vdif/`` (written again, not imported), and the decoded values
 from the decoder levels baseband documents (``baseband.base.encoding``).
 
 The sessions start in 2025, not at the default scenario's 2030 epoch: baseband 4.3 builds its
@@ -31,7 +31,7 @@ from rings_payload.recording.vdif import (
     pack_headers,
     unpack_headers,
 )
-from rings_payload.recording.vdif_quantiser import RMS_SAMPLES
+from rings_payload.recording.vdif.payload import RMS_SAMPLES
 from rings_payload.recording.writer import RecordingWriter
 
 EPOCH = "2025-03-14T01:02:03.000000000Z"

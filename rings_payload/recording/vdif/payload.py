@@ -1,6 +1,6 @@
 """The per-thread conversion of RINGS recorded samples to VDIF codes, and payload packing.
 
-Used by :mod:`rings_payload.recording.vdif` (the VDIF exporter); the codes follow the VDIF
+Used by :mod:`rings_payload.recording.vdif.export` (the VDIF exporter); the codes follow the VDIF
 specification v1.1.1 (2014, vlbi.org): offset binary, 8, 4 or 2 bits per component, packed
 from the least significant bit of each little-endian 32-bit word.
 
@@ -52,7 +52,7 @@ Float recordings (``cf32_le``): ``y = x * g`` with ``g = 35.5 / rms`` (8 bits), 
 (4 bits) or ``1 / rms`` (2 bits, ``T = 1``), then the rows above with ``s = 0`` (``floor(y)``
 for 8 bits, round half away from zero for 4 bits).  Non-finite samples are refused.
 
-The summary returned by :func:`~rings_payload.recording.vdif.export_vdif` lists, per thread,
+The summary returned by :func:`~rings_payload.recording.vdif.export.export_vdif` lists, per thread,
 ``rms``, ``shift`` (8 and 4 bits, integer recordings), ``threshold`` (2 bits) and ``scale``
 (``g``, float recordings).
 """
