@@ -1,5 +1,13 @@
 """Independent references shared by the firmware_model tests (written with divmod and plain
-slicing, not the model's own arithmetic)."""
+slicing, not the model's own arithmetic).
+
+Every expectation here comes from theory (quantisation, Bussgang/Price, Van Vleck, DDS phase
+truncation, Hogenauer, filter closed forms) or from an independent computation written in
+these tests or in fw_reference.py (Python-int accumulators, direct convolutions, exact
+rational rounding, quadrature); none is a number copied from running the model.  Random
+inputs use fixed seeds and the tolerances are derived from the statistics of the estimator
+they bound (stated where used).
+"""
 
 from __future__ import annotations
 

@@ -1,11 +1,7 @@
 """The FIR (firmware_model/fir.py): integer design, combined CIC+FIR response, streaming.
 
-Every expectation here comes from theory (quantisation, Bussgang/Price, Van Vleck, DDS phase
-truncation, Hogenauer, filter closed forms) or from an independent computation written in
-these tests or in fw_reference.py (Python-int accumulators, direct convolutions, exact
-rational rounding, quadrature); none is a number copied from running the model.  Random
-inputs use fixed seeds and the tolerances are derived from the statistics of the estimator
-they bound (stated where used).
+How its expectations are made (theory or an independent computation, never a number
+copied from the model; seeded inputs, tolerances from the statistics): fw_reference.py.
 """
 
 from __future__ import annotations
