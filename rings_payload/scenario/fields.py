@@ -29,7 +29,31 @@ INF = math.inf
 
 @dataclass(frozen=True)
 class Field:
-    """One accepted scenario key: ``kind`` is 'float', 'int', 'str', 'bool' or 'choice'."""
+    """One accepted scenario key.
+
+    Attributes
+    ----------
+    key : str
+        The TOML key (SI, its unit in the name: ``duration_s``).
+    kind : str
+        ``'float'``, ``'int'``, ``'str'``, ``'bool'`` or ``'choice'``.
+    default : object
+        The value when the key is absent, or :data:`REQUIRED`; a float default of NaN
+        means "not set" (e.g. ``snr_override_db``).
+    lo, hi : float
+        Accepted range of a number, inclusive (``lo_open``: ``lo`` itself excluded).
+    choices : tuple
+        The accepted values of a ``'choice'``.
+    doc : str
+        Its meaning, as the docs and the errors print it.
+    lo_open : bool
+        Exclude ``lo``.
+
+    Examples
+    --------
+    >>> Field("duration_s", "float", 120.0, 0.0, 86400.0, lo_open=True).accepted()
+    'a number in (0, 86400]'
+    """
 
     key: str
     kind: str
@@ -212,10 +236,41 @@ FIELDS: dict[str, tuple[Field, ...]] = {
 }
 
 def check_value(f: Field, value: Any, where: str) -> Any:
-    """``value`` checked against field ``f`` (a float field takes an int as a float); raises
-    :class:`~rings_payload.errors.ScenarioError` naming ``where``, the value and what ``f``
-    accepts."""
+    """``value`` checked against field ``f``.
+
+    Parameters
+    ----------
+    f : Field
+        The field.
+    value : object
+        The value as TOML parsed it.
+    where : str
+        What the message names (``FILE: [section].key``).
+
+    Returns
+    -------
+    object
+        ``value``, a float field's int converted to float.
+
+    Raises
+    ------
+    ScenarioError
+        ``"{where} = {value!r}: {reason}; accepted: {f.accepted()}"``: a bool field given
+        a non-boolean; a string or choice field given a non-string, or an empty string
+        (accepted only where the field's default is ``""``); a choice not among
+        ``f.choices``; a number field given a boolean or a non-number; an int field given
+        a float; a float that is not finite; a number out of range.
+
+    Examples
+    --------
+    >>> f = Field("seed", "int", 0, 0, 2**63 - 1)
+    >>> check_value(f, 3, "[session].seed")
+    3
+    >>> check_value(Field("x_s", "float", 0.0), 2, "[t].x_s")
+    2.0
+    """
     def bad(reason: str) -> ScenarioError:
+        """The :class:`ScenarioError` for ``reason``."""
         return ScenarioError(f"{where} = {value!r}: {reason}; accepted: {f.accepted()}")
 
     if f.kind == "bool":
@@ -243,9 +298,31 @@ def check_value(f: Field, value: Any, where: str) -> Any:
 
 
 def check_table(section: str, fields: tuple[Field, ...], raw: Any, where: str) -> dict:
-    """One TOML table checked against ``fields``: unknown keys refused (the accepted ones
-    listed), required keys demanded, defaults filled in.  Returns the values in table
-    order."""
+    """One TOML table checked against its fields.
+
+    Parameters
+    ----------
+    section : str
+        The section's name (not used in the checks; the messages name ``where``).
+    fields : tuple of Field
+        The section's fields.
+    raw : object
+        The table as TOML parsed it.
+    where : str
+        What the messages name (``FILE: [section]``).
+
+    Returns
+    -------
+    dict
+        Every field's value, in table order: the checked value where given
+        (:func:`check_value`), else its default.
+
+    Raises
+    ------
+    ScenarioError
+        ``raw`` is not a table, has a key not among ``fields`` (the accepted keys listed),
+        lacks a required key, or a value fails :func:`check_value`.
+    """
     if not isinstance(raw, dict):
         raise ScenarioError(f"{where}: expected a table, got {type(raw).__name__}")
     known = {f.key: f for f in fields}

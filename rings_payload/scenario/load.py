@@ -17,7 +17,30 @@ from rings_payload.scenario.model import Scenario, from_dict
 
 
 def loads(text: str, source: str = "<string>") -> Scenario:
-    """Parse and validate scenario TOML text."""
+    """Parse and validate scenario TOML text.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    source : str
+        What the error messages name as the file.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        The text is not TOML, or fails the validation (:func:`~.model.from_dict`).
+
+    Examples
+    --------
+    >>> sc = loads(default_text(), "<default scenario>")
+    >>> sc.duration_s, [s.id for s in sc.stations]
+    (120.0, ['GEO-W', 'GEO-E'])
+    """
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -26,7 +49,23 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
 
 def load(path: str | Path) -> Scenario:
-    """Read and validate a scenario file (the file is only read, never modified)."""
+    """Read and validate a scenario file (the file is only read, never modified).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file (UTF-8).
+
+    Returns
+    -------
+    Scenario
+        With ``source`` the path, as the error messages name it.
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing or unreadable, or as :func:`loads`.
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -45,5 +84,16 @@ def default_text() -> str:
 
 
 def default() -> Scenario:
-    """The embedded default scenario (the paper's case)."""
+    """The embedded default scenario (the paper's case).
+
+    Returns
+    -------
+    Scenario
+        :func:`loads` of :func:`default_text`, ``source`` ``"<default scenario>"``.
+
+    Examples
+    --------
+    >>> default() == loads(default_text())
+    True
+    """
     return loads(default_text(), "<default scenario>")

@@ -28,7 +28,21 @@ from rings_payload.scenario.sections import (
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario.  Build one with :func:`load`, :func:`loads` or :func:`default`."""
+    """A validated scenario.  Build one with :func:`load`, :func:`loads` or :func:`default`.
+
+    Attributes
+    ----------
+    session, target, link, receiver, noise, clock, faults : Section
+        The single-table sections (:mod:`.sections`), every key filled in.
+    stations : tuple of Station
+        Exactly two, station 1 (the baseline's reference) first.
+    tones : tuple of Tone
+        At least two; tone 0 is the ladder's reference.
+    source : str
+        Where it came from (the messages name it); not compared.
+    epoch : numpy.datetime64
+        ``[session].epoch_utc`` parsed (ns); not compared.
+    """
 
     session: Session
     stations: tuple[Station, ...]
@@ -84,7 +98,35 @@ TABLE_SECTIONS = ("session", "target", "link", "receiver", "noise", "clock", "fa
 
 
 def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
-    """Validate a parsed scenario mapping; errors name ``source`` and the key."""
+    """Validate a parsed scenario mapping and make the :class:`Scenario`.
+
+    Parameters
+    ----------
+    raw : dict
+        The mapping a TOML file parses to (``[[stations]]`` and ``[[tones]]`` as lists
+        of tables).
+    source : str
+        What the error messages name as the file.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        One line naming ``source``, the key, the value and what is accepted.  Besides
+        each field's own check (:func:`~.fields.check_table`): an unknown section; a
+        missing ``[session].epoch_utc`` or a bad one; other than 2 stations, both in the
+        same orbital slot (longitude, inclination and radius) or with the same id; fewer
+        than 2 tones, or repeated tone names or frequencies; a noise source wider than
+        ``fir_pass_fraction x channel_rate_hz``; fewer than 64 channel samples in the
+        session; the firmware receiver's rules
+        (:func:`~.receiver.check_firmware`); ``nco_update_s`` shorter than one input
+        sample (``channel_rate_hz x decimation``); and the ``[faults]`` rules (names that
+        exist, firmware-only faults with the firmware receiver, a missing channel leaving
+        at least 2 tones).
+    """
     if not isinstance(raw, dict):
         raise ScenarioError(f"{source}: expected a TOML document")
     sections = {s.rstrip("[]") for s in FIELDS}

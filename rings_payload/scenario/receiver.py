@@ -31,8 +31,35 @@ def firmware_config(rx: Receiver) -> FirmwareConfig:
 
 
 def check_firmware(rx: dict, source: str) -> None:
-    """Cross-field checks of the firmware receiver (one-line errors naming the field)."""
+    """Cross-field checks of the firmware receiver.
+
+    Parameters
+    ----------
+    rx : dict
+        The checked ``[receiver]`` table (:func:`~.fields.check_table`).
+    source : str
+        What the messages name as the file.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the field: ``output_datatype = "cf32_le"`` (the firmware records
+        integers); an even ``fir_taps`` (linear phase needs an odd number);
+        ``adc_mode = "vlbi2"`` with ``adc_bits != 2``; a configuration the firmware
+        refuses (:func:`firmware_config` raising ``ValueError``); ``nco_update_s`` not a
+        whole multiple of ``nco_update_samples`` ADC samples (within 1e-6 sample); a
+        ``frame_samples`` that does not divide ``channel_rate_hz``.
+    """
     def bad(key, why):
+        """The :class:`ScenarioError` for ``[receiver].key`` and the reason ``why``.
+
+        Parameters
+        ----------
+        key : str
+            The field.
+        why : str
+            What is wrong and what is accepted.
+        """
         return ScenarioError(f"{source}: [receiver].{key} = {rx[key]!r}: {why}")
 
     if rx["output_datatype"] == "cf32_le":

@@ -31,6 +31,8 @@ class Section:
 
 
 def _section_class(name: str, fields: tuple[Field, ...]) -> type:
+    """The frozen, keyword-only dataclass of section ``name``, its docstring listing the
+    fields."""
     doc = f"The ``[{name}]`` section of a scenario (field table: ``FIELDS[{name!r}]``).\n\n"
     doc += "\n".join(f"* ``{f.key}`` ({f.kind}): {f.doc}" for f in fields)
     cls = dataclasses.make_dataclass(
