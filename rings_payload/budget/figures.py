@@ -13,6 +13,23 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Figure:
+    """One figure of the paper (or a row the budget adds), as printed.
+
+    Attributes
+    ----------
+    key : str
+        Row key, ``group.name`` (e.g. ``"link.snr"``): what :func:`.recompute.recompute`
+        and the report match on.
+    term : str
+        Human-readable description.
+    unit : str
+        Unit of ``paper`` and of the recomputed value (``"dB"``, ``"s"``, ``"rad"``, ...).
+    paper : float or None
+        The value as printed; None where the paper gives none.
+    where : str
+        Where it appears (section, table), or why it is not in the paper.
+    """
+
     key: str
     term: str
     unit: str
@@ -116,4 +133,5 @@ FIGURES = FIGURES + (
 
 
 def by_key() -> dict[str, Figure]:
+    """:data:`FIGURES` as ``{key: Figure}``."""
     return {f.key: f for f in FIGURES}

@@ -42,7 +42,30 @@ SOURCES = ("snr", "snr_wide", "clock", "timing", "od", "od_10m", "od_100m", "all
 
 
 def source_scenario(base: Scenario, source: str) -> Scenario:
-    """The base scenario with only ``source`` switched on."""
+    """The base scenario with only ``source`` switched on.
+
+    Parameters
+    ----------
+    base : Scenario
+        The scenario as configured.
+    source : str
+        One of :data:`SOURCES` (module table).
+
+    Returns
+    -------
+    Scenario
+        ``base`` itself for ``"all"``; otherwise a copy with the a-priori target exact and
+        the other sources off: for ``snr``/``snr_wide`` zero clock offsets, rates, drifts
+        and OD errors and the ideal clock preset; for ``clock`` and ``timing`` zero OD
+        errors and no thermal noise (``timing`` also the ideal preset); for the OD sources
+        zero clock terms, the ideal preset, no thermal noise and the OD error of the
+        scenario, 10 m or 100 m on both stations.
+
+    Raises
+    ------
+    ValueError
+        ``source`` is not in :data:`SOURCES`.
+    """
     if source not in SOURCES:
         raise ValueError(f"source {source!r}; accepted: {', '.join(SOURCES)}")
     if source == "all":
@@ -69,11 +92,48 @@ def source_scenario(base: Scenario, source: str) -> Scenario:
 
 
 def session_seed(seed: int, source_index: int, k: int) -> int:
+    """The seed of session ``k`` of source number ``source_index``.
+
+    Parameters
+    ----------
+    seed : int
+        The study's seed.
+    source_index : int
+        Index of the source in :data:`SOURCES`.
+    k : int
+        Session number.
+
+    Returns
+    -------
+    int
+        The first 64-bit word of ``SeedSequence(seed, spawn_key=(source_index, k))``
+        shifted right by one (a non-negative 63-bit integer).
+    """
     ss = np.random.SeedSequence(seed, spawn_key=(source_index, k))
     return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
 def tasks(base: Scenario, n: int, seed: int, sources=SOURCES) -> list[dict]:
+    """The Monte Carlo's work list: ``n`` sessions of each source, as picklable dicts.
+
+    Parameters
+    ----------
+    base : Scenario
+        The scenario as configured.
+    n : int
+        Sessions per source.
+    seed : int
+        The study's seed.
+    sources : sequence of str, optional
+        Which of :data:`SOURCES` to run, in this order.
+
+    Returns
+    -------
+    list of dict
+        ``{"source", "k", "scenario" (the one-source scenario as a dict), "seed"}`` per
+        session, grouped by source; the seed depends on the source's index in
+        :data:`SOURCES`, so a subset of sources gets the same seeds.
+    """
     out = []
     for s in sources:
         d = source_scenario(base, s).to_dict()
@@ -85,7 +145,22 @@ def tasks(base: Scenario, n: int, seed: int, sources=SOURCES) -> list[dict]:
 
 
 def run_one(task: dict) -> dict:
-    """One session: emulate, correlate, compare with the truth (runs on a worker)."""
+    """One session: emulate, correlate, compare with the truth (runs on a worker).
+
+    Parameters
+    ----------
+    task : dict
+        One entry of :func:`tasks` (its seed replaces the scenario's session seed).
+
+    Returns
+    -------
+    dict
+        ``source``, ``k``, ``seed`` and the session's errors against the truth:
+        ``delay_error_s``, ``theta_error_rad``, ``phase_error_rad`` (first tone's
+        differential phase) and ``phase_crlb_rad``, ``delay_sigma_s``, ``snr_db`` (the
+        first tone's mean measured SNR per sample), ``clock_sigma_s``, ``baseline_m`` and
+        ``theta_rad`` (true).
+    """
     from rings_payload.correlator.pipeline import correlate
     from rings_payload.emulator.session import generate
     from rings_payload.emulator.truth import Truth
@@ -111,7 +186,21 @@ def run_one(task: dict) -> dict:
 
 @dataclass
 class Spread:
-    """Sample standard deviation about zero-mean truth and its 95 % chi-square interval."""
+    """Sample standard deviation of an error and its 95 % chi-square interval.
+
+    Attributes
+    ----------
+    std : float
+        ``numpy.std(x, ddof=1)``: about the sample mean (not about zero, although the
+        errors' true mean is zero).
+    lo, hi : float
+        ``std sqrt((n - 1) / chi2.ppf(0.975, n - 1))`` and ``std sqrt((n - 1) /
+        chi2.ppf(0.025, n - 1))``.
+    n : int
+        Number of values.
+    mean : float
+        The sample mean (for a bias check).
+    """
 
     std: float
     lo: float
@@ -121,6 +210,7 @@ class Spread:
 
     @classmethod
     def of(cls, x) -> Spread:
+        """The spread of the values ``x``; all NaN (with ``n``) for fewer than two."""
         x = np.asarray(x, dtype=float)
         n = x.size
         if n < 2:
@@ -133,7 +223,21 @@ class Spread:
 
 def summarise(results: list[dict]) -> dict:
     """Per source: spreads of the delay error, the angle error and its delay equivalent
-    ``B sin(theta) dtheta / c``, the carrier phase error; the mean SNR and formal sigmas."""
+    ``B sin(theta) dtheta / c``, the carrier phase error; the mean SNR and formal sigmas.
+
+    Parameters
+    ----------
+    results : list of dict
+        :func:`run_one` outputs, any order.
+
+    Returns
+    -------
+    dict
+        ``{source: {...}}`` for each source with results: ``n``; :class:`Spread` of
+        ``delay``, ``theta``, ``theta_as_delay`` and ``phase``; the means of ``snr_db``,
+        ``phase_crlb_rad``, ``clock_sigma_s``, ``baseline_m`` and ``theta_rad``; and the rms
+        of ``delay_sigma_s``.
+    """
     out = {}
     for s in SOURCES:
         r = [x for x in results if x["source"] == s]

@@ -50,6 +50,19 @@ WIDE_PLAN_OFFSETS_HZ = (0.0, 1e5, 2e6, 4e7)
 
 
 def wide_tones(scn: Scenario) -> list[dict]:
+    """The wide Delta-DOR tone plan as ``[[tones]]`` tables for ``scn.replace(tones=...)``.
+
+    Parameters
+    ----------
+    scn : Scenario
+        Supplies the first tone's frequency ``f0`` and power fraction.
+
+    Returns
+    -------
+    list of dict
+        Tones ``w0 .. w3`` at ``f0 +`` :data:`WIDE_PLAN_OFFSETS_HZ`, each with the first
+        tone's ``power_fraction``.
+    """
     f0 = scn.tones[0].freq_hz
     return [{"name": f"w{i}", "freq_hz": f0 + d, "power_fraction": scn.tones[0].power_fraction}
             for i, d in enumerate(WIDE_PLAN_OFFSETS_HZ)]
@@ -69,21 +82,85 @@ def geometry(scn: Scenario) -> tuple[float, float]:
 
 
 def snr_per_sample(scn: Scenario) -> float:
+    """Linear SNR per complex sample of the first tone at the channel rate.
+
+    Parameters
+    ----------
+    scn : Scenario
+        Its ``[link]``, first tone, target range and ``channel_rate_hz``.
+
+    Returns
+    -------
+    float
+        ``10^(snr_per_sample_db / 10)`` of
+        :func:`rings_payload.signal.linkbudget.link_budget` (the override if the scenario
+        sets one).
+    """
     lb = link_budget(scn.link, scn.tones[0].freq_hz, scn.target.range_m,
                      scn.receiver.channel_rate_hz, scn.tones[0].power_fraction)
     return undb(lb.snr_per_sample_db)
 
 
 def crlb_rad(n: float, snr: float) -> float:
+    """Phase-difference CRLB ``(N SNR)^(-1/2)`` (paper eqs. 43-44).
+
+    Parameters
+    ----------
+    n : float
+        Number of samples ``N``.
+    snr : float
+        Linear SNR per sample.
+
+    Returns
+    -------
+    float
+        ``sqrt(1 / (N SNR))`` (rad).
+
+    Examples
+    --------
+    The paper's 2-minute case, N = 120 000 at its printed 4.5 dB (2.82):
+
+    >>> round(crlb_rad(120_000, 2.82), 5)
+    0.00172
+    """
     return math.sqrt(1.0 / (n * snr))
 
 
 def group_delay_sigma_s(phase_sigma_rad: float, spacing_hz: float) -> float:
+    """Two-tone group-delay sigma ``sqrt(2) sigma_phi / (2 pi df)``.
+
+    Parameters
+    ----------
+    phase_sigma_rad : float
+        Differential phase sigma of each tone (rad).
+    spacing_hz : float
+        Tone spacing ``df`` (Hz).
+
+    Returns
+    -------
+    float
+        The group delay's sigma (s): the phase difference of two independent tones has
+        ``sqrt(2) sigma_phi``, and ``tau = dphi / (2 pi df)``.
+    """
     return math.sqrt(2.0) * phase_sigma_rad / (2 * math.pi * spacing_hz)
 
 
 def clock_residual_s(scn: Scenario) -> float:
-    """Predicted differential clock residual after the GNSS fit (both stations alike)."""
+    """Predicted differential clock residual after the GNSS fit (both stations alike).
+
+    Parameters
+    ----------
+    scn : Scenario
+        Its ``[clock]`` preset and GNSS class (or ``gnss_sigma_s``), and the duration.
+
+    Returns
+    -------
+    float
+        ``sqrt(2) x`` :func:`~rings_payload.clocks.gnss.predicted_residual_s` (s) at the
+        best correction interval, capped at the span of the recorded comparisons
+        (``duration_s + 2 pps_margin_s``); GNSS class ``none`` counts as noiseless
+        comparisons (sigma 0).
+    """
     h = clock_presets.get(scn.clock.preset, "[clock].preset").h
     sigma = scn.clock.gnss_sigma_s
     if math.isnan(sigma):
@@ -99,7 +176,22 @@ def _comparison_span_s(scn: Scenario) -> float:
 
 def gnss_timestamp_s(scn: Scenario) -> float:
     """Predicted differential residual from GNSS noise and timestamp quantisation alone
-    (a noiseless clock): white comparison noise plus the latch's uniform quantisation."""
+    (a noiseless clock): white comparison noise plus the latch's uniform quantisation.
+
+    Parameters
+    ----------
+    scn : Scenario
+        Its GNSS class (or ``gnss_sigma_s``), ``[receiver]`` rates and
+        ``timestamp_frac_bits``, and the duration.
+
+    Returns
+    -------
+    float
+        ``sqrt(2) x`` the one-station residual (s) of white comparisons of sigma
+        ``hypot(sigma_gnss, q)``, ``q = 2^-frac_bits / f_adc / sqrt(12)`` (``f_adc`` =
+        channel rate x CIC ratio x FIR decimation), at the best window capped as in
+        :func:`clock_residual_s`.
+    """
     sigma = scn.clock.gnss_sigma_s
     if math.isnan(sigma):
         sigma = GNSS_CLASSES[scn.clock.gnss] or 0.0
@@ -113,16 +205,77 @@ def gnss_timestamp_s(scn: Scenario) -> float:
 
 def od_equivalent_delay_s(od_m: float, theta_rad: float) -> float:
     """Delay equivalent ``B sin(theta) dtheta / c`` of the angle error that independent
-    isotropic orbit errors of 3-D rms ``od_m`` cause: ``|cos theta| od sqrt(2/3) / c``."""
+    isotropic orbit errors of 3-D rms ``od_m`` cause: ``|cos theta| od sqrt(2/3) / c``.
+
+    Parameters
+    ----------
+    od_m : float
+        3-D rms of each satellite's position error (m).
+    theta_rad : float
+        The angle theta (rad).
+
+    Returns
+    -------
+    float
+        Seconds.
+
+    Notes
+    -----
+    The along-baseline component of the difference of two independent isotropic errors
+    of 3-D rms ``s`` has rms ``s sqrt(2/3)`` (``sqrt(2)`` for the difference, ``1/sqrt(3)``
+    per axis).  At a fixed measured delay, ``c dtau = B cos theta`` gives
+    ``dtheta = cot(theta) dB / B``, i.e. ``B sin(theta) dtheta = cos(theta) dB``.
+    """
     return abs(math.cos(theta_rad)) * od_m * math.sqrt(2.0 / 3.0) / C_M_PER_S
 
 
 def od_angle_rad(od_m: float, baseline_m: float, theta_rad: float) -> float:
+    """Angle error from independent isotropic orbit errors: ``|cot theta| od sqrt(2/3) / B``.
+
+    Parameters
+    ----------
+    od_m : float
+        3-D rms of each satellite's position error (m).
+    baseline_m : float
+        Baseline length ``B`` (m).
+    theta_rad : float
+        The angle theta (rad).
+
+    Returns
+    -------
+    float
+        rad (:func:`od_equivalent_delay_s` times ``c / (B sin theta)``).
+    """
     return abs(1.0 / math.tan(theta_rad)) * od_m * math.sqrt(2.0 / 3.0) / baseline_m
 
 
 def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
-    """Every recomputable figure: ``{key: (value, note)}``."""
+    """Every recomputable figure: ``{key: (value, note)}``.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario (its default holds the paper's inputs).
+    geom : tuple of float, optional
+        ``(baseline_m, theta_rad)``; None: :func:`geometry` of ``scn``.
+
+    Returns
+    -------
+    dict
+        ``{key: (value, note)}`` for keys of :data:`.figures.FIGURES`; ``value`` None where
+        the term is not modelled (dispersive, Earth orientation, plasma, the terrestrial
+        angle).
+
+    Notes
+    -----
+    Formulae in the module notes.  Not everything is from the scenario: ``snr.crlb_2min``
+    uses the scenario's ``duration_s`` (120 s by default) but ``snr.crlb_5min`` a fixed
+    300 s; ``snr.as_time`` is the paper's printed 0.0054 rad at 32 GHz; the Doppler rows use
+    the paper's own ``V = 3075`` m/s, ``T = 300`` s, ``c = 3e8`` m/s and ``df = 100`` kHz,
+    typed in here (as in :mod:`rings_payload.studies.paper`) rather than taken from
+    :mod:`.figures`; the RSS keeps the dispersive, Earth-orientation and plasma terms as
+    printed.
+    """
     F = by_key()
     b_m, th = geom or geometry(scn)
     f0 = scn.tones[0].freq_hz

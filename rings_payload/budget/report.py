@@ -57,6 +57,7 @@ MEASURED = {
 
 
 def _differs(unit: str, paper, rec) -> bool:
+    """Paper and recomputed differ by more than 5 % (as a power ratio for dB units)."""
     if paper is None or rec is None:
         return False
     if unit in ("dB", "dBW"):
@@ -65,7 +66,33 @@ def _differs(unit: str, paper, rec) -> bool:
 
 
 def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -> list[dict]:
-    """The budget rows (without running anything: ``summary`` from :func:`mc.summarise`)."""
+    """The budget rows (without running anything: ``summary`` from :func:`mc.summarise`).
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario (geometry and recomputed values).
+    summary : dict or None
+        :func:`.montecarlo.summarise` output; None: no measured column.
+    doppler : list of dict, optional
+        :func:`rings_payload.studies.paper.doppler_table` rows with
+        ``dphi_measured_rad``, filling the measured column of the Doppler rows.
+
+    Returns
+    -------
+    list of dict
+        One row per :data:`.figures.FIGURES` entry and :data:`EXTRA`, with the keys of
+        :data:`FIELDS` (``measured_ci95`` a ``[lo, hi]`` list or None).
+
+    Notes
+    -----
+    ``measured`` is the statistic :data:`MEASURED` names for the row (a spread's ``std``,
+    or the mean SNR).  ``predicted`` is the recomputed value for the SNR, clock, timing and
+    OD-angle rows, :func:`.recompute.od_equivalent_delay_s` for the OD delay rows, and for
+    ``budget.rss_of_parts`` the all-on measurement (its ``measured`` the RSS of the
+    ``snr``, ``clock`` and ``od`` spreads, its interval the RSS of their bounds).
+    ``check`` is ``consistent`` when ``predicted`` lies in ``measured_ci95``.
+    """
     geom = geometry(scn)
     rec = recompute(scn, geom)
     od = scn.stations[0].od_error_m
@@ -116,6 +143,7 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
 
 
 def _fmt(v) -> str:
+    """``-`` for None or NaN, a list in brackets, else 4 significant digits."""
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "-"
     if isinstance(v, list):
@@ -124,6 +152,19 @@ def _fmt(v) -> str:
 
 
 def markdown(rows: list[dict]) -> str:
+    """The rows as a Markdown table (``budget.md``).
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`rows_for` output.
+
+    Returns
+    -------
+    str
+        Header and one line per row, without a final newline; the flag column joins
+        ``DIFFERS`` and a ``check`` other than ``consistent``.
+    """
     out = ["| term | unit | paper | recomputed | measured | 95 % | predicted | flag | note |",
            "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -137,6 +178,7 @@ def markdown(rows: list[dict]) -> str:
 
 
 def _csv(rows: list[dict]) -> str:
+    """The rows as CSV, columns :data:`FIELDS` (the interval as ``lo;hi``)."""
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(FIELDS)
@@ -148,6 +190,7 @@ def _csv(rows: list[dict]) -> str:
 
 
 def _plot(rows: list[dict], path: Path, force: bool) -> Path:
+    """Paper, recomputed and measured delays of the rows in seconds, log scale (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -175,6 +218,33 @@ def _plot(rows: list[dict], path: Path, force: bool) -> Path:
 
 def write(out_dir: Path, rows: list[dict], results: list[dict], meta: dict,
           force: bool = False) -> list[Path]:
+    """Write :data:`OUTPUTS` into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output folder (created if missing).
+    rows : list of dict
+        :func:`rows_for` output.
+    results : list of dict
+        The sessions (:func:`.montecarlo.run_one` outputs), stored per source in
+        ``budget.h5`` under ``sessions/<source>/<field>``.
+    meta : dict
+        Run metadata (JSON and HDF5 attributes).
+    force : bool, optional
+        Overwrite existing outputs.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The five files, in :data:`OUTPUTS` order.
+
+    Raises
+    ------
+    OutputExistsError
+        Any of the outputs exists and ``force`` is false (checked before anything is
+        written).
+    """
     out_dir = Path(out_dir)
     paths = [out_dir / n for n in OUTPUTS]
     refuse_existing(paths, force)
@@ -201,7 +271,38 @@ def write(out_dir: Path, rows: list[dict], results: list[dict], meta: dict,
 
 def run(scn: Scenario, sessions: int, seed: int = 0, scheduler: str | None = None,
         workers: int = 2, sources=mc.SOURCES, progress=None, doppler: bool = True) -> dict:
-    """Monte Carlo on Dask (or serially with ``workers = 0``) and the rows."""
+    """Monte Carlo on Dask (or serially with ``workers = 0``) and the rows.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
+    sessions : int
+        Sessions per source.
+    seed : int, optional
+        The study's seed (:func:`.montecarlo.session_seed`).
+    scheduler : str, optional
+        Address of a running Dask scheduler; None: a local cluster.
+    workers : int, optional
+        Local worker processes; 0 runs serially.
+    sources : sequence of str, optional
+        Which sources to run.
+    progress : callable, optional
+        Called with 1 after each session.
+    doppler : bool, optional
+        Also measure the Doppler rows (:func:`rings_payload.studies.paper.doppler_table`).
+
+    Returns
+    -------
+    dict
+        ``rows`` (:func:`rows_for`), ``results`` (per session), ``summary``
+        (:func:`.montecarlo.summarise`) and ``meta``.
+
+    Raises
+    ------
+    SchedulerError
+        ``scheduler`` cannot be reached.
+    """
     from rings_payload.studies.paper import doppler_table
     from rings_payload.util.parallel import map_tasks
 

@@ -27,6 +27,44 @@ CHUNK = 1 << 16
 
 
 class StationClock:
+    """One station clock's time error ``x(t)`` (module notes), on ``[t_lo_s, t_hi_s]``.
+
+    Parameters
+    ----------
+    h : dict
+        Power-law coefficients ``{alpha: h_alpha}`` of ``S_y(f)`` (a preset's ``h``); all
+        zero or empty: no noise, and ``rng`` is not used.
+    t_lo_s, t_hi_s : float
+        Span (true time, s from the epoch).  The 1 s grid runs from ``floor(t_lo_s)`` over
+        ``ceil(t_hi_s - floor(t_lo_s)) + 1`` points.
+    rng : numpy.random.Generator
+        The noise stream (:class:`~rings_payload.clocks.powerlaw.PowerLawGenerator`).
+    offset_s : float, optional
+        ``x(0)`` (s).
+    rate : float, optional
+        Fractional frequency offset (s/s).
+    drift_per_s : float, optional
+        Frequency drift ``D`` (1/s): the term ``D t^2 / 2``.
+    jumps : tuple of 4 floats, optional
+        ``(step_s, step_at_s, freq_step, freq_step_at_s)``: a time step of ``step_s`` from
+        ``t >= step_at_s`` and a fractional-frequency step ``freq_step`` from
+        ``t >= freq_step_at_s``.  None: no jumps.
+
+    Attributes
+    ----------
+    t_s : numpy.ndarray
+        The 1 s grid (s).
+    x_grid_s : numpy.ndarray
+        ``x`` on that grid, jumps included (s).
+
+    Notes
+    -----
+    The noise is generated with ``f_min = 1 / (20 n tau0)`` (``n`` grid points) in chunks
+    of :data:`CHUNK`; the smooth part ``offset + rate t + D t^2 / 2 + noise`` is a cubic
+    spline (``scipy``'s not-a-knot, extrapolating outside the grid), the jumps are added
+    exactly.
+    """
+
     def __init__(self, h: dict, t_lo_s: float, t_hi_s: float, rng: np.random.Generator,
                  offset_s: float = 0.0, rate: float = 0.0, drift_per_s: float = 0.0,
                  jumps: tuple[float, float, float, float] | None = None):
@@ -45,17 +83,48 @@ class StationClock:
         self.x_grid_s = smooth + self._jumps(t)
 
     def _jumps(self, t):
+        """``step H(t - t_a) + dy (t - t_b) H(t - t_b)`` (``H(0) = 1``), or 0.0 if none."""
         if not self.jumps:
             return 0.0
         step, t_a, dy, t_b = self.jumps
         return step * (t >= t_a) + dy * (t - t_b) * (t >= t_b)
 
     def x_s(self, t_s) -> np.ndarray:
+        """The time error ``x(t)`` (s) at true times ``t_s`` (s from the epoch).
+
+        Parameters
+        ----------
+        t_s : float or array_like
+            True times (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``x``, the shape of ``t_s``: the spline of the smooth part plus the jumps.
+        """
         t = np.asarray(t_s, dtype=float)
         return self._spline(t) + self._jumps(t)
 
     def comparisons(self, t_lo_s: float, t_hi_s: float, sigma_s: float,
                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """1PPS comparisons ``z_k = x(t_k) + n_k`` at the integer seconds in the span."""
+        """1PPS comparisons ``z_k = x(t_k) + n_k`` at the integer seconds in the span.
+
+        Parameters
+        ----------
+        t_lo_s, t_hi_s : float
+            Span (true time, s); the edges are the integers ``ceil(t_lo_s)`` to
+            ``floor(t_hi_s)``.
+        sigma_s : float
+            1-sigma of the white GNSS timing noise ``n_k`` (s).
+        rng : numpy.random.Generator
+            The noise stream (one normal per edge).
+
+        Returns
+        -------
+        t_k : numpy.ndarray
+            Edge times (s), float.
+        z_k : numpy.ndarray
+            ``x(t_k) + sigma_s N(0, 1)`` (s).
+        """
         k = np.arange(math.ceil(t_lo_s), math.floor(t_hi_s) + 1, dtype=float)
         return k, self.x_s(k) + sigma_s * rng.standard_normal(k.size)

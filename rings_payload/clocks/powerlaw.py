@@ -40,7 +40,25 @@ NAMES = {2: "white PM", 1: "flicker PM", 0: "white FM", -1: "flicker FM", -2: "r
 
 
 def avar_components(h: dict, tau_s, tau0_s: float = 1.0) -> dict:
-    """Analytic Allan variance of each power-law term at ``tau_s`` (dict alpha -> array)."""
+    """Analytic Allan variance of each power-law term at ``tau_s`` (dict alpha -> array).
+
+    Parameters
+    ----------
+    h : dict
+        ``{alpha: h_alpha}`` of ``S_y(f) = sum h_alpha f^alpha`` (one-sided; missing
+        alphas count as 0).
+    tau_s : float or array_like
+        Averaging times (s).
+    tau0_s : float, optional
+        Sample spacing (s), setting the high cut-off ``f_h = 1 / (2 tau0_s)`` of the PM
+        terms.
+
+    Returns
+    -------
+    dict
+        ``{alpha: sigma_y^2(tau)}`` for every alpha in :data:`ALPHAS` (arrays the shape of
+        ``tau_s``), by the formulas of the module notes (NIST SP 1065 Table 5).
+    """
     tau = np.asarray(tau_s, dtype=float)
     fh = 0.5 / tau0_s
     out = {}
@@ -61,11 +79,50 @@ def avar_components(h: dict, tau_s, tau0_s: float = 1.0) -> dict:
 
 
 def sigma_y(h: dict, tau_s, tau0_s: float = 1.0):
-    """Analytic Allan deviation of the sum of the power-law terms."""
+    """Analytic Allan deviation of the sum of the power-law terms.
+
+    Parameters
+    ----------
+    h : dict
+        ``{alpha: h_alpha}`` (as :func:`avar_components`).
+    tau_s : float or array_like
+        Averaging times (s).
+    tau0_s : float, optional
+        Sample spacing (s), for the PM terms' cut-off.
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        ``sqrt(sum_alpha sigma_alpha^2(tau))``, the shape of ``tau_s``.
+
+    Examples
+    --------
+    A flicker-FM floor: ``h_-1 = sigma^2 / (2 ln 2)`` gives ``sigma`` at every tau.
+
+    >>> float(sigma_y({-1: 1e-24 / (2 * np.log(2))}, 1000.0))
+    1e-12
+    """
     return np.sqrt(sum(avar_components(h, tau_s, tau0_s).values()))
 
 
 def dominant_alpha(h: dict, tau_s: float, tau0_s: float = 1.0) -> int:
+    """The power-law term with the largest Allan variance at ``tau_s``.
+
+    Parameters
+    ----------
+    h : dict
+        ``{alpha: h_alpha}`` (as :func:`avar_components`).
+    tau_s : float
+        Averaging time (s).
+    tau0_s : float, optional
+        Sample spacing (s).
+
+    Returns
+    -------
+    int
+        That ``alpha`` (2, 1, 0, -1 or -2); on a tie the first in :data:`ALPHAS` order, so
+        an all-zero ``h`` gives 2.
+    """
     comp = avar_components(h, tau_s, tau0_s)
     return max(comp, key=lambda a: float(comp[a]))
 
@@ -76,7 +133,35 @@ def _ar1_psd(f, rho, tau0):
 
 
 def flicker_bank(h_flicker: float, tau0_s: float, f_min_hz: float, per_decade: int = 4):
-    """Poles ``rho`` and amplitudes of AR(1) processes whose sum has PSD ``h/f``."""
+    """Poles ``rho`` and amplitudes of AR(1) processes whose sum has PSD ``h/f``.
+
+    Parameters
+    ----------
+    h_flicker : float
+        ``h`` of the one-sided PSD ``h / f`` to synthesise (units of the process squared).
+    tau0_s : float
+        Sample spacing (s); the fit runs up to ``f_h = 1 / (2 tau0_s)``.
+    f_min_hz : float
+        Lowest frequency of the 1/f shape (Hz).
+    per_decade : int, optional
+        Poles per decade.
+
+    Returns
+    -------
+    rho : numpy.ndarray
+        AR(1) coefficients ``exp(-2 pi f_k tau0)`` of the kept poles.
+    amp : numpy.ndarray
+        Their amplitudes ``sqrt(w_k h_flicker)`` (multiplying unit-variance AR(1)
+        sequences).
+
+    Notes
+    -----
+    Corner frequencies ``f_k = f_min 10^(k / per_decade) / 2``, ``k = 0 ..
+    ceil(per_decade log10(f_h / f_min)) + 1``, those below ``2 f_h`` kept.  The weights
+    ``w_k >= 0`` solve ``sum_k w_k S_k(f) f = 1`` in the least-squares sense (``nnls``) on
+    400 log-spaced frequencies in ``[4 f_min, f_h]``, ``S_k`` the one-sided PSD of a
+    unit-variance AR(1) sequence (:func:`_ar1_psd`); poles with ``w_k = 0`` are dropped.
+    """
     fh = 0.5 / tau0_s
     n_dec = math.log10(fh / f_min_hz)
     fk = f_min_hz * 10 ** (np.arange(int(math.ceil(n_dec * per_decade)) + 2) / per_decade) / 2
@@ -92,6 +177,8 @@ def flicker_bank(h_flicker: float, tau0_s: float, f_min_hz: float, per_decade: i
 @cached_njit
 def _generate(z, n, tau0, s_wpm, rho_pm, a_pm, s_wfm, rho_fm, a_fm, s_rw, state_pm, state_fm,
               state, out):
+    """``n`` samples of x into ``out`` from the normals ``z`` (``draws`` per sample, in a
+    fixed order), advancing the AR(1) states and ``state`` in place."""
     # state = [x_integrated, y_randomwalk]
     k = 0
     npm = rho_pm.size
@@ -122,6 +209,26 @@ class PowerLawGenerator:
     ``f_min_hz`` is the lowest frequency at which flicker terms keep their 1/f shape; choose
     it below ``1 / span`` of the series you need.  Flicker states start from their stationary
     distribution, so there is no warm-up transient.
+
+    Parameters
+    ----------
+    h : dict
+        ``{alpha: h_alpha}`` of ``S_y(f)`` (missing alphas: 0).
+    tau0_s : float
+        Sample spacing (s).
+    rng : numpy.random.Generator
+        The normal deviates: the flicker states' initial values at construction, then
+        ``draws`` per sample in :meth:`next`.
+    f_min_hz : float
+        Lowest frequency of the flicker terms' 1/f shape (Hz).
+
+    Notes
+    -----
+    Per sample ``i``: ``x_i = X_i + s_wpm z + sum_j a_pm,j p_j``, then ``X_{i+1} = X_i +
+    tau0 y_i`` with ``y_i = s_wfm z + W_i + sum_j a_fm,j q_j`` and ``W_{i+1} = W_i + s_rw z``
+    (``p``, ``q`` the flicker AR(1) states, ``z`` fresh normals); ``X_0 = W_0 = 0``.  So the
+    series starts at ``x_0 = 0`` plus its PM noise.  Flicker PM is a flicker bank on ``x``
+    with ``h = h_1 / (4 pi^2)`` (``S_x = S_y / (2 pi f)^2``).
     """
 
     def __init__(self, h: dict, tau0_s: float, rng: np.random.Generator, f_min_hz: float):
@@ -148,7 +255,19 @@ class PowerLawGenerator:
         self.state = np.zeros(2)
 
     def next(self, n: int) -> np.ndarray:
-        """The next ``n`` samples of x (seconds)."""
+        """The next ``n`` samples of x (seconds).
+
+        Parameters
+        ----------
+        n : int
+            Number of samples.
+
+        Returns
+        -------
+        numpy.ndarray
+            The samples; consecutive calls continue one series, bit-identical whatever the
+            chunk sizes.
+        """
         z = self.rng.standard_normal(n * self.draws)
         out = np.empty(n)
         _generate(z, n, self.tau0_s, self.s_wpm, self.rho_pm, self.a_pm, self.s_wfm,

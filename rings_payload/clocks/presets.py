@@ -15,15 +15,32 @@ LN2 = math.log(2.0)
 
 
 def _floor(sigma: float) -> float:
+    """``h_-1`` of a flicker-FM floor ``sigma_y = sigma``: ``sigma^2 / (2 ln 2)``."""
     return sigma**2 / (2 * LN2)
 
 
 def _wfm(s: float) -> float:
+    """``h_0`` of a white-FM level ``sigma_y(tau) = s tau^-1/2``: ``2 s^2``."""
     return 2 * s**2
 
 
 @dataclass(frozen=True)
 class ClockPreset:
+    """A named clock: its power-law coefficients and where they come from.
+
+    Attributes
+    ----------
+    name : str
+        The preset's name (``[clock].preset``, ``--clock``).
+    description : str
+        One line: what clock it is.
+    source : str
+        Where the numbers come from.
+    h : dict
+        ``{alpha: h_alpha}`` of the one-sided ``S_y(f) = sum h_alpha f^alpha``; empty for
+        the ideal clock.
+    """
+
     name: str
     description: str
     source: str
@@ -80,6 +97,29 @@ PRESETS: dict[str, ClockPreset] = {p.name: p for p in (
 
 
 def get(name: str, where: str = "clock preset") -> ClockPreset:
+    """The preset called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`PRESETS`.
+    where : str, optional
+        What the name is (a scenario key, an option), named in the error message.
+
+    Returns
+    -------
+    ClockPreset
+
+    Raises
+    ------
+    ScenarioError
+        ``name`` is not a preset.
+
+    Examples
+    --------
+    >>> get("paper-cs").h[-1] == _floor(1e-13)
+    True
+    """
     try:
         return PRESETS[name]
     except KeyError as e:
