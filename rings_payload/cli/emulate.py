@@ -37,6 +37,8 @@ def scenario_check(file):
 
 
 def _describe(sc) -> str:
+    """The lines ``rings scenario check`` prints: session, stations, tones, the first
+    tone's link budget, the receiver."""
     from rings_payload.signal.linkbudget import link_budget
 
     lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target.range_m,
@@ -54,6 +56,7 @@ def _describe(sc) -> str:
 
 
 def _describe_firmware(rx) -> str:
+    """The firmware receiver's ADC, CIC, FIR and NCO in a few words ('' for the fast one)."""
     if rx.model != "firmware":
         return ""
     from rings_payload.scenario import firmware_config
@@ -67,6 +70,8 @@ def _describe_firmware(rx) -> str:
 
 # ----------------------------------------------------------------------------- generate
 def _generate(sc, out, force, quiet):
+    """:func:`~rings_payload.emulator.session.generate` with a progress bar over every
+    channel sample of the session."""
     from rings_payload.emulator.session import generate
 
     n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
@@ -83,7 +88,22 @@ def _generate(sc, out, force, quiet):
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def generate(scenario_file, out, seed, force, quiet):
-    """Emulate the payload: write SigMF recordings, a collection and truth.h5 to OUT."""
+    """Emulate the payload: write SigMF recordings, a collection and truth.h5 to OUT.
+
+    \f
+    Parameters
+    ----------
+    scenario_file : Path
+        The scenario (TOML).
+    out : Path
+        ``--out``: the output folder (created if missing).
+    seed : int or None
+        ``--seed``: replaces the scenario's seed.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    quiet : bool
+        ``--quiet``: no progress bar.
+    """
     sc = load_scenario(scenario_file, seed)
     res = _generate(sc, out, force, quiet)
     click.echo(f"wrote {len(res['recordings'])} recordings of {res['samples_per_recording']} "
@@ -98,7 +118,24 @@ def generate(scenario_file, out, seed, force, quiet):
 @click.option("--force", is_flag=True, help="overwrite a previous demo's outputs")
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def demo(out, seed, force, quiet):
-    """The whole chain on the embedded default scenario (the paper's case)."""
+    """The whole chain on the embedded default scenario (the paper's case).
+
+    \f
+    Prints the link budget against the paper's figures and the expected differential
+    phase CRLB ``(1 / (N SNR))^(1/2)``, emulates the session into OUT, correlates it
+    with the truth at hand and writes ``result.h5`` and ``result.png`` there.
+
+    Parameters
+    ----------
+    out : Path
+        ``--out``: the output folder.
+    seed : int or None
+        ``--seed``: replaces the default scenario's seed.
+    force : bool
+        ``--force``: overwrite a previous demo's outputs.
+    quiet : bool
+        ``--quiet``: no progress bar.
+    """
     from rings_payload.signal.linkbudget import link_budget
 
     sc = load_scenario(None, seed)
@@ -131,7 +168,24 @@ def demo(out, seed, force, quiet):
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def receive_cmd(input_meta, config, out, station, force, quiet):
-    """Run the bit-exact receiver on an external SigMF recording taken at the ADC rate."""
+    """Run the bit-exact receiver on an external SigMF recording taken at the ADC rate.
+
+    \f
+    Parameters
+    ----------
+    input_meta : Path
+        The input's ``.sigmf-meta``.
+    config : Path
+        ``--config``: the receiver configuration (``[receiver]``, ``[[channels]]``).
+    out : Path
+        ``--out``: the output folder.
+    station : str
+        ``--station``: the ``rings:station_id`` written.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    quiet : bool
+        ``--quiet``: no progress bar (its total is the data file's size over 4 bytes).
+    """
     from rings_payload.emulator.receive import receive
 
     size = (Path(str(input_meta)[: -len(".sigmf-meta")] + ".sigmf-data").stat().st_size

@@ -14,6 +14,37 @@ from rings_payload.errors import OutputExistsError
 
 # ----------------------------------------------------------------------------- correlate
 def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True):
+    """Tone-correlate a session and write its products (``rings correlate``, ``rings demo``).
+
+    Parameters
+    ----------
+    inputs : list of str or Path
+        A ``.sigmf-collection``, ``.sigmf`` archives or ``.sigmf-meta`` files.
+    truth : str or Path or None
+        ``truth.h5``, read only to report errors in the summary (never by the estimator).
+    out : str or Path
+        The result HDF5; the PNG of the residual phases goes beside it (``.png``).
+    force : bool
+        Overwrite existing outputs.
+    plot : bool
+        Write the PNG.
+    quiet : bool
+        No progress bar (also none when stderr is not a terminal).
+
+    Returns
+    -------
+    result : CorrelationResult
+        The correlation (:func:`~rings_payload.correlator.pipeline.correlate`).
+    summary : dict
+        Its summary, JSON-serialisable (:func:`~rings_payload.correlator.products.jsonable`).
+
+    Raises
+    ------
+    OutputExistsError
+        ``out`` (or the PNG) exists and ``force`` is false; checked before correlating.
+    RecordingError
+        As :func:`~rings_payload.correlator.pipeline.correlate`, or ``truth`` unreadable.
+    """
     from rings_payload.correlator.pipeline import correlate, work_samples
     from rings_payload.correlator.products import jsonable, plot_residuals, write_product
     from rings_payload.emulator.truth import Truth
@@ -35,6 +66,21 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True):
 
 
 def format_summary(s: dict) -> str:
+    """The lines ``rings correlate`` prints of a tone-mode summary.
+
+    Parameters
+    ----------
+    s : dict
+        A :meth:`~rings_payload.correlator.pipeline.CorrelationResult.summary`.
+
+    Returns
+    -------
+    str
+        The delay and angle with their sigmas, the tone phase sigma against its CRLB, the
+        ambiguity ladder (each stage safe or AT RISK), the clock estimates where there
+        were comparisons, the phase delay where resolved, and the errors where the
+        summary has the truth.
+    """
     lines = [
         f"session {s['session']}: stations {s['stations'][0]} -> {s['stations'][1]}, "
         f"baseline {s['baseline_m'] / 1e3:.3f} km",
@@ -92,7 +138,37 @@ def format_summary(s: dict) -> str:
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len, scheduler,
                   workers, quiet):
-    """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle."""
+    """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle.
+
+    \f
+    Parameters
+    ----------
+    inputs : tuple of Path
+        The recordings.
+    truth : Path or None
+        ``--truth``: ``truth.h5``, to report errors.
+    out : Path
+        ``--out``: the result HDF5 (the PNG beside it).
+    as_json : bool
+        ``--json``: print the summary as one JSON object.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    mode : str
+        ``--mode``: ``tones`` (:func:`correlate_to_files`) or ``fx``
+        (:func:`~rings_payload.correlator.fx.fx_correlate`).
+    tone : str or None
+        ``--tone``, fx: the channel.
+    ap_s : float
+        ``--ap-s``, fx: the accumulation period.
+    fft_len : str
+        ``--fft-len``, fx: the FFT length (a power of two from 16 to 65536, as text).
+    scheduler : str or None
+        ``--scheduler``, fx: a Dask scheduler address.
+    workers : int
+        ``--workers``, fx: local Dask workers (0: serial).
+    quiet : bool
+        ``--quiet``: no progress bar.
+    """
     if mode == "fx":
         from rings_payload.correlator.fx import fx_correlate, work_samples
         from rings_payload.correlator.products import jsonable
@@ -145,7 +221,20 @@ def export():
               help="bits per sample component: 8, 4 or 2")
 @click.option("--force", is_flag=True, help="overwrite an existing output")
 def export_vdif_cmd(inputs, out, bits, force):
-    """Write one station's .sigmf-meta recordings (or a .sigmf-collection) as VDIF."""
+    """Write one station's .sigmf-meta recordings (or a .sigmf-collection) as VDIF.
+
+    \f
+    Parameters
+    ----------
+    inputs : tuple of Path
+        The recordings (:func:`~rings_payload.recording.vdif.export_vdif`).
+    out : Path
+        ``--out``: the VDIF file.
+    bits : int
+        ``--bits``: bits per sample component, 8, 4 or 2.
+    force : bool
+        ``--force``: overwrite an existing output.
+    """
     from rings_payload.recording.vdif import export_vdif
 
     s = export_vdif(list(inputs), out, bits=bits, force=force)

@@ -20,6 +20,14 @@ class RingsGroup(click.Group):
     """The command group: input errors become one line and exit status 2."""
 
     def invoke(self, ctx):
+        """Run the command; a :class:`~rings_payload.errors.RingsError` or an ``OSError``
+        becomes ``rings: error: ...`` on stderr and exit status 2 (no traceback).
+
+        Parameters
+        ----------
+        ctx : click.Context
+            The group's context.
+        """
         try:
             return super().invoke(ctx)
         except RingsError as e:
@@ -32,9 +40,28 @@ class RingsGroup(click.Group):
 
 
 def progress(total: int, label: str, quiet: bool):
-    """A click progress bar on a terminal; nothing when quiet or not on a terminal."""
+    """A progress bar on stderr when it is a terminal; a silent stand-in otherwise.
+
+    Parameters
+    ----------
+    total : int
+        The count the bar runs to.
+    label : str
+        Its label.
+    quiet : bool
+        No bar even on a terminal.
+
+    Returns
+    -------
+    context manager
+        Entered with ``with``, it gives an object whose ``update(n)`` advances the bar by
+        ``n`` (showing the rate, :class:`_RateBar`); when quiet or not on a terminal,
+        ``update`` does nothing.
+    """
     if quiet or not sys.stderr.isatty():
         class _Null:
+            """The bar when there is none: ``update`` does nothing."""
+
             def __enter__(self):
                 return self
 
@@ -42,6 +69,7 @@ def progress(total: int, label: str, quiet: bool):
                 return False
 
             def update(self, n):
+                """Ignore ``n``."""
                 pass
         return _Null()
     return _RateBar(click.progressbar(length=total, label=label, file=sys.stderr,
@@ -66,6 +94,7 @@ class _RateBar:
         return self.bar.__exit__(*a)
 
     def update(self, n):
+        """Advance the bar by ``n`` items and show the mean rate since it started."""
         self.done += n
         dt = max(self._clock() - self.t0, 1e-9)
         rate = self.done / dt
@@ -80,8 +109,26 @@ def main():
 
 
 def load_scenario(path, seed):
-    """The scenario at ``path`` (None: the embedded default), its seed replaced by ``seed``
-    where given."""
+    """The scenario of a command: a file or the embedded default, seed optionally replaced.
+
+    Parameters
+    ----------
+    path : str or Path or None
+        The scenario file (None: the embedded default, the paper's case).
+    seed : int or None
+        ``--seed``: replaces ``[session].seed`` where given.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    RingsError
+        ``seed`` is negative.
+    ScenarioError
+        The file is missing or invalid.
+    """
     sc = scenario_mod.load(path) if path is not None else scenario_mod.default()
     if seed is not None:
         if seed < 0:

@@ -56,7 +56,30 @@ def clock_presets_cmd(as_json):
 @click.option("--json", "as_json", is_flag=True, help="print the summary as JSON")
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 def clock_study(preset, gnss, duration, carrier_hz, session_s, seed, out, as_json, force):
-    """Simulate a preset clock on two satellites, GNSS-disciplined; ADEV, residual, phase."""
+    """Simulate a preset clock on two satellites, GNSS-disciplined; ADEV, residual, phase.
+
+    \f
+    Parameters
+    ----------
+    preset : str
+        ``--clock``: the clock preset.
+    gnss : str
+        ``--gnss``: the GNSS timing class.
+    duration : str
+        ``--duration``: the span simulated (``1d``, ``6h``, ``3600s``, ...).
+    carrier_hz : float
+        ``--carrier-hz``: the carrier the phase errors are quoted at (1e6 to 1e12).
+    session_s : float
+        ``--session-s``: the session length of the residual the correlator sees.
+    seed : int
+        ``--seed``.
+    out : Path
+        ``--out``: the output folder (``clock_study.h5``, three PNGs, ``claims.md``).
+    as_json : bool
+        ``--json``: print the summary as JSON.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    """
     from rings_payload.clocks.gnss import gnss_sigma
     from rings_payload.clocks.presets import get
     from rings_payload.studies import clock_study as cs
@@ -109,7 +132,32 @@ def clock_study(preset, gnss, duration, carrier_hz, session_s, seed, out, as_jso
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 def availability(year, step_min, geo_lon, sites, target, mask_deg, grazing_km, out, as_json,
                  force):
-    """Two-station line-of-sight availability: ground stations against a GEO pair."""
+    """Two-station line-of-sight availability: ground stations against a GEO pair.
+
+    \f
+    Parameters
+    ----------
+    year : int
+        ``--year``: the year sampled.
+    step_min : float
+        ``--step-min``: the sampling step, minutes.
+    geo_lon : tuple of float
+        ``--geo-lon``: GEO east longitudes, degrees (default -100 and 80).
+    sites : tuple of str
+        ``--site``: ground sites (default the three DSN complexes).
+    target : str
+        ``--target``: ``sel1``, a DE421 body or ``RA,DEC``.
+    mask_deg : float
+        ``--mask-deg``: ground elevation mask, in [-90, 90).
+    grazing_km : float
+        ``--grazing-km``: clearance of a GEO line of sight above the Earth, in [0, 1e4].
+    out : Path or None
+        ``--out``: where to write ``availability.h5`` and the figures.
+    as_json : bool
+        ``--json``: print the summary as JSON.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    """
     from rings_payload.studies import availability as av
 
     if out is not None:
@@ -149,7 +197,19 @@ def availability(year, step_min, geo_lon, sites, target, mask_deg, grazing_km, o
 @click.option("--quick", is_flag=True, help="coarser availability sampling, shorter clock study")
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 def paper_cmd(out, quick, force):
-    """Reproduce what the paper reports into OUT: report.md with its figures."""
+    """Reproduce what the paper reports into OUT: report.md with its figures.
+
+    \f
+    Parameters
+    ----------
+    out : Path
+        ``--out``: the output folder.
+    quick : bool
+        ``--quick``: coarser availability sampling, shorter clock study.
+    force : bool
+        ``--force``: overwrite an existing ``report.md`` (only that file is checked
+        here).
+    """
     from rings_payload.studies.report import write_report
 
     if (out / "report.md").exists() and not force:
@@ -180,7 +240,35 @@ def paper_cmd(out, quick, force):
 @click.option("--quiet", is_flag=True, help="no progress bar")
 def budget_cmd(sessions, scenario_file, receiver, out, as_json, scheduler, workers, seed,
                no_doppler, force, quiet):
-    """The paper's error budget: printed, recomputed from its inputs, measured (Monte Carlo)."""
+    """The paper's error budget: printed, recomputed from its inputs, measured (Monte Carlo).
+
+    \f
+    Parameters
+    ----------
+    sessions : int
+        ``--sessions``: Monte Carlo sessions per error source.
+    scenario_file : Path or None
+        ``--scenario`` (default: the embedded paper case).
+    receiver : str
+        ``--receiver``: ``fast``, ``firmware`` or ``scenario`` (as the scenario says);
+        otherwise it replaces ``[receiver].model``.
+    out : Path
+        ``--out``: the output folder.
+    as_json : bool
+        ``--json``: print the rows as a JSON list.
+    scheduler : str or None
+        ``--scheduler``: a Dask scheduler address.
+    workers : int
+        ``--workers``: local cluster workers (0: serial).
+    seed : int
+        ``--seed``.
+    no_doppler : bool
+        ``--no-doppler``: skip the emulated Doppler-table phases.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    quiet : bool
+        ``--quiet``: no progress bar.
+    """
     from rings_payload.budget import montecarlo as mc
     from rings_payload.budget import report
     from rings_payload.util.atomic import refuse_existing
@@ -215,7 +303,23 @@ def budget_cmd(sessions, scenario_file, receiver, out, as_json, scheduler, worke
 @click.option("--firmware-only", is_flag=True, help="time the bit-exact chain alone")
 def bench_cmd(as_json, samples, duration_s, fx_duration_s, firmware_only):
     """Throughput of the bit-exact path, the emulator and FX correlation, each against its
-    bound measured in the same run, on one core (native thread pools held to one thread)."""
+    bound measured in the same run, on one core (native thread pools held to one thread).
+
+    \f
+    Parameters
+    ----------
+    as_json : bool
+        ``--json``: print one JSON object.
+    samples : int
+        ``--samples``: ADC samples per firmware timing.
+    duration_s : float or None
+        ``--duration``: session length of the emulator timing (None: the default
+        scenario's).
+    fx_duration_s : float
+        ``--fx-duration``: recording length of the FX timing.
+    firmware_only : bool
+        ``--firmware-only``: time the bit-exact chain alone.
+    """
     from rings_payload.tools.bench import emulator_bench, firmware_bench, fx_bench, one_core
 
     with one_core():
