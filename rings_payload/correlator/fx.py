@@ -350,9 +350,26 @@ def _shared(su, k: int) -> _Shared:
 
 
 def ap_task(task: dict):
-    """Visibilities of the APs ``task['aps']``: ``(V, cnt, t, lags, power)`` as
-    :func:`_aps_spectra` fills them (a picklable unit of work: each task opens the
-    recordings itself, so long correlations split across Dask workers)."""
+    """Visibilities of a chunk of APs: a picklable unit of work for Dask.
+
+    Each task opens the recordings itself (and fits the clocks again), so long
+    correlations split across Dask workers; it checks the SHA-512 of the two files it
+    reads only.
+
+    Parameters
+    ----------
+    task : dict
+        ``inputs``, ``tone``, ``ap_s``, ``fft_len``, ``clock_window_s``, ``clock_order``
+        (as for :func:`fx_correlate`) and ``aps``, the AP numbers to compute.
+
+    Returns
+    -------
+    tuple
+        ``(V, cnt, t, lags, power)`` as :func:`_aps_spectra` fills them: the APs' mean
+        cross spectra ``(n, N)`` complex64, their valid segments, their centres (station
+        1's true time), their coarse lag spectra ``(n_lag, n)`` and ``sum_a |V_a|^2`` per
+        bin.
+    """
     su = setup(task["inputs"], task["clock_window_s"], task["clock_order"], verify_hash=False)
     k = _pick(su.rs, task["tone"])
     for j in range(2):  # check the SHA-512 of the two files the task reads, not of all

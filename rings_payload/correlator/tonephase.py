@@ -12,8 +12,9 @@ The estimator (the maximum-likelihood estimator of a tone's phase and frequency)
 
 1. segment sums of ``z`` (segments of ``seg_s``), a zero-padded FFT over them and a parabolic
    peak refinement give a coarse residual frequency ``w0``;
-2. a second pass forms the segment sums of ``z exp(-j w0 (T - t_ev))``; their phases are
-   unwrapped and fitted by least squares with a line about the evaluation epoch ``t_ev``;
+2. a second pass forms the segment sums of ``z exp(-j w0 (t_hat - t_ev))``; their phases
+   are unwrapped and fitted by least squares with a line about the evaluation epoch
+   ``t_ev`` (true time);
 3. amplitude ``A`` and noise variance ``sigma^2`` come from the same pass (within-segment
    statistics, :func:`segment_snr`), and the formal variance of the phase at ``t_ev`` is
    ``sigma^2/(2 A^2) [1/N + (t_ev - mean t)^2 / S_tt]``, which at the centre of the span is

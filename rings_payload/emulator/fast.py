@@ -254,9 +254,10 @@ def fast_channel(model, j: int, k: int, w: RecordingWriter, progress=None) -> di
     tone's amplitude is ``sqrt(SNR)`` (SNR per sample from the link budget), the thermal
     noise has variance ``1 / eta`` per output sample (the ADC loss, module docstring; 0
     without ``[noise].thermal``), drawn after the dump from the stream
-    ``model.noise_rng(j, k)``; the AGC settles on ``SNR + 1 / eta``.  The NCO follows the
-    predicts (:meth:`~rings_payload.recording.nco.NcoModel.from_predicts`, from station
-    time 0, segments of ``nco_update_s``).  With an interferer on this tone
+    ``model.noise_rng(j, k)``; the AGC settles on the power ``SNR`` plus that variance.
+    The NCO follows the predicts
+    (:meth:`~rings_payload.recording.nco.NcoModel.from_predicts`, from station time 0,
+    segments of ``nco_update_s``).  With an interferer on this tone
     (``[faults].rfi_*``), everything is synthesised at the input rate with noise of
     variance ``D / eta`` per input sample and mixed and dumped by
     :meth:`FastReceiver.process`.

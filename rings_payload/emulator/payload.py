@@ -155,7 +155,24 @@ class ClipMonitor:
     """ADC saturation monitor: components clipped per frame.  Frame ``f``'s ADC window is
     ``[(k0 + f F) D + c0 - D/2, +F D)`` (``k0`` the first output, ``c0`` the filter's centre
     offset); a frame above ``invalid_clip_fraction`` of its ``2 F D`` components goes out
-    flagged invalid."""
+    flagged invalid.
+
+    Parameters
+    ----------
+    plan : StationPlan
+        The station's timing (first output, filters' centre offset, decimation ``D``).
+    adc_gain : float
+        The input AGC's gain: a component clips where ``x adc_gain`` leaves [-1, 1).
+    frame_samples : int
+        ``F``, channel samples per frame.
+    invalid_clip_fraction : float
+        The fraction of a frame's ADC components above which it is flagged invalid.
+
+    Attributes
+    ----------
+    clipped : dict
+        Frame number -> clipped components counted so far (frames without any absent).
+    """
 
     def __init__(self, plan: StationPlan, adc_gain: float, frame_samples: int,
                  invalid_clip_fraction: float):

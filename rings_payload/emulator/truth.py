@@ -6,7 +6,7 @@ Layout::
     /                      attrs: scenario_toml, seed, rings_version, epoch_utc
     /wavefront             t1_s (station-1 reception times), t2_s, emission_s,
                            delay_s (= t1 - t2), theta_rad, baseline_m
-    /stations/<id>         attrs od_offset_m; datasets t_s, pos_m (true ECI table)
+    /stations/<id>         attrs od_offset_m, index; datasets t_s, pos_m (true ECI table)
     /clock/<id>            attrs preset, tau0_s; datasets t_s, x_s (true clock time error on
                            its 1 s grid; absent for a perfect clock)
     /tones/<name>          attrs freq_hz, tx_phase_rad

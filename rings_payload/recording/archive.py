@@ -11,10 +11,27 @@ ARCHIVE_MEMBER_SUFFIXES = (".sigmf-meta", ".sigmf-data", ".sigmf-collection")
 
 
 def extract_archive(path: str | Path) -> list[Path]:
-    """Unpack a SigMF archive (``.sigmf``: a tar of recordings) into a private temporary
-    directory and return its ``.sigmf-meta`` files.  Every member is checked first: an
-    absolute name, a ``..`` component, a link or device, or a file that is not SigMF is
-    refused with one line naming the archive and the member; nothing is extracted then."""
+    """Unpack a SigMF archive (``.sigmf``: a tar of recordings) to a temporary folder.
+
+    Parameters
+    ----------
+    path : str or Path
+        The archive (any compression ``tarfile`` reads).
+
+    Returns
+    -------
+    list of Path
+        Its ``.sigmf-meta`` files, sorted, in a private temporary folder removed when the
+        process exits.
+
+    Raises
+    ------
+    RecordingError
+        The archive is missing or is not a tar; a member has an absolute name or a ``..``
+        component, is a link or device, or is not a ``.sigmf-meta``, ``.sigmf-data`` or
+        ``.sigmf-collection`` file (one line naming the archive and the member; every
+        member is checked before anything is extracted); or it holds no ``.sigmf-meta``.
+    """
     import atexit
     import shutil
     import tarfile
