@@ -41,12 +41,45 @@ BODIES = ("mercury", "venus", "mars", "jupiter barycenter", "saturn barycenter",
 
 @dataclass
 class Target:
+    """A target of the availability study (:func:`parse_target`).
+
+    Attributes
+    ----------
+    kind : str
+        ``'sel1'``, ``'body'`` (a DE421 body) or ``'radec'`` (a fixed direction).
+    name : str
+        Display name, or for a body its DE421 name (``'jupiter barycenter'``).
+    radec_deg : tuple of float or None
+        ``(RA, Dec)`` in degrees for ``'radec'``.
+    """
+
     kind: str  # 'sel1', 'body' or 'radec'
     name: str
     radec_deg: tuple | None = None
 
 
 def parse_target(text: str) -> Target:
+    """The ``--target`` option: ``sel1``, a body of :data:`BODIES`, or ``'RA,DEC'``.
+
+    Parameters
+    ----------
+    text : str
+        Case-insensitive; ``jupiter`` and ``saturn`` mean their barycentres.
+
+    Returns
+    -------
+    Target
+
+    Raises
+    ------
+    RingsError
+        Anything else, or RA outside [0, 360) or Dec outside [-90, 90] degrees.
+
+    Examples
+    --------
+    >>> parse_target("10, -20")
+    Target(kind='radec', name='RA 10 Dec -20', radec_deg=(10.0, -20.0))
+    """
     t = text.strip().lower()
     if t == "sel1":
         return Target("sel1", "SEL1")
@@ -63,6 +96,29 @@ def parse_target(text: str) -> Target:
 
 
 def parse_site(text: str) -> tuple[str, float, float]:
+    """A ``--site`` option: a DSN complex of :data:`SITES` or ``[NAME:]LAT,LON`` in degrees.
+
+    Parameters
+    ----------
+    text : str
+        The site.
+
+    Returns
+    -------
+    tuple
+        ``(name, lat_deg, lon_deg)`` (east longitude); a site without a name is named by
+        the text itself.
+
+    Raises
+    ------
+    RingsError
+        Not a known site, or latitude outside [-90, 90] or longitude outside [-180, 180].
+
+    Examples
+    --------
+    >>> parse_site("wettzell:49.145,12.878")
+    ('wettzell', 49.145, 12.878)
+    """
     t = text.strip()
     if t.lower() in SITES:
         return (t.lower(), *SITES[t.lower()])
@@ -91,6 +147,50 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 def compute(year: int = 2030, step_min: float = 10.0, geo_lons_deg=(-100.0, 80.0),
             sites=tuple(SITES), target: str = "sel1", mask_deg: float = 0.0,
             grazing_m: float = 0.0) -> dict:
+    """Two-station availability over one year (module notes).
+
+    Parameters
+    ----------
+    year : int, optional
+        UTC year, 1901 to 2049 (DE421).
+    step_min : float, optional
+        Sampling step (minutes), in (0, 1440].
+    geo_lons_deg : sequence of float, optional
+        East longitudes of the GEO satellites (degrees), placed at the geostationary
+        radius above the WGS84 equator.
+    sites : sequence of str, optional
+        Ground sites (:func:`parse_site`).
+    target : str, optional
+        The target (:func:`parse_target`).
+    mask_deg : float, optional
+        Ground elevation mask (degrees): visible above it, strictly.
+    grazing_m : float, optional
+        Height above the spherical Earth (radius ``R_EARTH_EQ_M``) that a GEO line of
+        sight must clear (m).
+
+    Returns
+    -------
+    dict
+        The inputs, ``ground_two_station_pct`` (samples with >= 2 sites seeing the target),
+        ``geo_pair_pct`` (>= 2 GEO satellites), ``ground_episodes_per_day`` and
+        ``ground_mean_episode_h`` (runs of ground two-station visibility),
+        ``geo_eclipse_pct`` per satellite, ``geo_eclipse_seasons`` (runs of UTC days with
+        any GEO eclipse), ``geo_losses_in_eclipse_pct`` (the share of GEO-pair losses at
+        which some satellite is eclipsed), and ``series`` (the per-sample booleans).
+
+    Raises
+    ------
+    RingsError
+        ``year`` or ``step_min`` out of range, or a bad site or target.
+
+    Notes
+    -----
+    Times are ``step_min`` steps from 00:00 UTC on 1 January (Skyfield's built-in UTC).
+    Eclipses are reported but do not make a satellite unavailable.  A ``'radec'`` target
+    is placed at 1e16 m.  Runs at the year's ends are not joined.  The GEO points are
+    Skyfield WGS84 points at elevation ``r_geo - R_EARTH_EQ_M``, i.e. 0.4 m above the
+    geostationary radius (WGS84's equatorial radius is 0.4 m larger than the IERS one).
+    """
     if not 1900 < year < 2050:
         raise RingsError(f"--year = {year}: accepted: 1901 to 2049 (DE421 span)")
     if not 0 < step_min <= 1440:
@@ -161,11 +261,38 @@ def _daily(mask: np.ndarray, dates: list[str]) -> np.ndarray:
 
 
 def summary(res: dict) -> dict:
+    """:func:`compute`'s result without its ``series`` (JSON-ready)."""
     return {k: v for k, v in res.items() if k != "series"}
 
 
 def write(out_dir, res: dict, force: bool = False) -> list:
-    """HDF5 of the visibility series, the paper's 24 h figure and a year-long view (PNG)."""
+    """HDF5 of the visibility series, the paper's 24 h figure and a year-long view (PNG).
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output folder (created if missing).
+    res : dict
+        :func:`compute` output.
+    force : bool, optional
+        Overwrite existing files.
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``availability.h5``, ``availability_24h.png``, ``availability_year.png``.
+
+    Raises
+    ------
+    OutputExistsError
+        A file exists and ``force`` is false.  Each file is checked as it is written, so
+        the files before it are already written.
+
+    Notes
+    -----
+    The 24 h figure shows day ``first + 20`` of the first eclipse season (the first
+    season's start plus 20 days), or 1 January when there is none.
+    """
     from pathlib import Path
 
     import h5py
@@ -196,8 +323,8 @@ def write(out_dir, res: dict, force: bool = False) -> list:
     per_day = int(round(1440 / res["step_min"]))
     n_g = s["ground_visible"].sum(axis=0)
     n_s = s["geo_visible"].sum(axis=0)
-    # the paper's figure: number of sites seeing the target over 24 h (first day of spring
-    # eclipse season if any, else 1 January)
+    # the paper's figure: number of sites seeing the target over 24 h (20 days into the
+    # first eclipse season of the year if any, else 1 January)
     seasons = res["geo_eclipse_seasons"]
     day0 = 0
     if seasons:

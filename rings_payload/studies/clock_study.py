@@ -41,7 +41,28 @@ TAUS_S = (1, 10, 100, 1000, 10000)
 
 
 def parse_duration(text: str) -> float:
-    """'1d', '12h', '90m', '3600s' or a number of seconds."""
+    """'1d', '12h', '90m', '3600s' or a number of seconds.
+
+    Parameters
+    ----------
+    text : str
+        A non-negative number, optionally with one unit letter ``d``, ``h``, ``m`` or ``s``.
+
+    Returns
+    -------
+    float
+        Seconds.
+
+    Raises
+    ------
+    RingsError
+        Not of that form, or outside 600 s to 30 days.
+
+    Examples
+    --------
+    >>> parse_duration("1.5h")
+    5400.0
+    """
     m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][-+]?\d+)?)\s*([dhms]?)\s*", str(text))
     if not m:
         raise RingsError(f"--duration = {text!r}: accepted: a number with d, h, m or s "
@@ -63,7 +84,31 @@ def _moving_mean(v: np.ndarray, k: int) -> np.ndarray:
 
 
 def session_residuals(x: np.ndarray, z: np.ndarray, window_s: float, session_s: float):
-    """Per-epoch residual (session mean of x minus the window's estimate), 1 s grid."""
+    """Per-epoch residual (session mean of x minus the window's estimate), 1 s grid.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The clock's time error on the 1 s grid (s).
+    z : numpy.ndarray
+        The 1PPS comparisons on the same grid (s).
+    window_s : float
+        Correction interval ``W`` (s).
+    session_s : float
+        Session length ``T`` (s).
+
+    Returns
+    -------
+    numpy.ndarray
+        Per epoch (the session and window centre): the centred mean of ``x`` over
+        ``2 round(T/2) + 1`` points minus that of ``z`` over ``2 round(W/2) + 1`` points
+        (s); NaN where either window does not fit.
+
+    Notes
+    -----
+    The windows have one point more than ``T`` and ``W`` seconds (121 for 120 s).  The
+    centred mean is the order-1 least-squares fit's value at the window centre.
+    """
     kw = int(round(window_s / 2))
     ks = int(round(session_s / 2))
     return _moving_mean(x, ks) - _moving_mean(z, kw)
@@ -71,6 +116,51 @@ def session_residuals(x: np.ndarray, z: np.ndarray, window_s: float, session_s: 
 
 def run(preset: str, gnss: str, duration_s: float, carrier_hz: float, seed: int = 0,
         session_s: float = 120.0, windows_s=WINDOWS_S) -> dict:
+    """Simulate two satellites' clocks of a preset and their GNSS discipline (module notes).
+
+    Parameters
+    ----------
+    preset : str
+        Clock preset (:mod:`rings_payload.clocks.presets`).
+    gnss : str
+        GNSS class (:data:`rings_payload.clocks.gnss.GNSS_CLASSES`); ``'none'``: no
+        comparisons and no residual study.
+    duration_s : float
+        Span simulated (s), 1 s grid.
+    carrier_hz : float
+        Carrier of the measured phase claims (Hz); the paper's recomputed claims stay at
+        32 GHz.
+    seed : int, optional
+        ``SeedSequence(seed)`` spawns four streams: the two clocks, then the two
+        comparison noises.
+    session_s : float, optional
+        Session length ``T`` (s).
+    windows_s : sequence of float, optional
+        Correction intervals to study; those above ``duration_s / 4`` or below
+        ``session_s / 4`` are skipped.
+
+    Returns
+    -------
+    dict
+        The inputs and ``source``, ``h``, ``gnss_sigma_s``; ``oadev`` (per satellite, rows
+        of ``tau_s``, ``oadev``, ``ci95``, ``edf``, ``analytic``); ``residual_vs_window``
+        (rms per station and differential, the differential prediction
+        ``sqrt(2) predicted_residual_s``, and ``independent_epochs``); ``best`` (the window
+        of least differential rms, or None); ``drift_1h_rms_s`` (NaN below 2 h); the
+        series ``x`` and ``z``; and ``claims`` (:func:`claims`).
+
+    Raises
+    ------
+    ScenarioError
+        Unknown preset or GNSS class.
+
+    Notes
+    -----
+    OADEV at up to 22 log-spaced integer taus from 1 s to ``n / 10``, each with a 95 %
+    interval from the Greenhall EDF of the preset's dominant noise at that tau (alpha = 0,
+    white FM, for a preset without noise).  ``independent_epochs`` is the number of finite
+    differential residuals over ``W + T``.
+    """
     p = clock_presets.get(preset, "--clock")
     sigma = gnss_sigma(gnss, "--gnss")
     ss = np.random.SeedSequence(seed).spawn(4)
@@ -116,7 +206,27 @@ def run(preset: str, gnss: str, duration_s: float, carrier_hz: float, seed: int 
 
 
 def claims(p, drift_1h, best, carrier_hz) -> list[dict]:
-    """The paper's clock statements (Sec. 4.3, Table 2): printed, recomputed, measured."""
+    """The paper's clock statements (Sec. 4.3, Table 2): printed, recomputed, measured.
+
+    Parameters
+    ----------
+    p : ClockPreset
+        The preset studied.
+    drift_1h : sequence of float
+        Per satellite, the rms drift over 1 h (s; NaN if not measured).
+    best : dict or None
+        The best entry of ``residual_vs_window``; None: no residual rows.
+    carrier_hz : float
+        Carrier for the measured phase row (Hz).
+
+    Returns
+    -------
+    list of dict
+        ``claim``, ``unit``, ``paper``, ``recomputed``, ``measured``, ``flag``, ``note``:
+        first the paper's eight arithmetic claims at 32 GHz (``flag`` where recomputed and
+        printed differ by more than 5 %), then the preset's 1 h drift, and with ``best``
+        the measured differential residual and its phase at ``carrier_hz``.
+    """
     two_pi_f = 2 * np.pi * carrier_hz
     rows = [
         {"claim": "Rb sigma_y 1e-12 over 1 h -> drift", "unit": "s", "paper": 3.6e-9,
@@ -158,6 +268,34 @@ def claims(p, drift_1h, best, carrier_hz) -> list[dict]:
 
 
 def write(out_dir: Path, res: dict, force: bool = False) -> list[Path]:
+    """``clock_study.h5``, ``adev.png``, the residual and phase figures and ``claims.md``.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        Output folder (created if missing; a ``Path``, not a string).
+    res : dict
+        :func:`run` output.
+    force : bool, optional
+        Overwrite existing files.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written (the two residual figures only when there are residual rows).
+
+    Raises
+    ------
+    OutputExistsError
+        A file exists and ``force`` is false (files before it are already written).
+
+    Notes
+    -----
+    With comparisons, ``x_hat_s`` is the centred moving mean of ``z`` over the best
+    window and ``residual_s = x - x_hat``.  It needs ``res["best"]``: comparisons without
+    any residual row (no window in range) make ``w_est`` None and fail with a
+    ``TypeError``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -236,6 +374,7 @@ def write(out_dir: Path, res: dict, force: bool = False) -> list[Path]:
 
 
 def _loglog(ax, xlabel: str, ylabel: str) -> None:
+    """Log-log axes with labels, grid and legend."""
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)
@@ -245,10 +384,23 @@ def _loglog(ax, xlabel: str, ylabel: str) -> None:
 
 
 def _fmt(v):
+    """``-`` for None or NaN, else 4 significant digits."""
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.4g}"
 
 
 def claims_markdown(rows) -> str:
+    """The claims as a Markdown table, ending with a newline.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`claims` output.
+
+    Returns
+    -------
+    str
+        The table (``claims.md``).
+    """
     out = ["| claim | unit | paper | recomputed | measured | flag | note |",
            "|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -259,4 +411,5 @@ def claims_markdown(rows) -> str:
 
 
 def summary(res: dict) -> dict:
+    """:func:`run`'s result without the series ``x`` and ``z`` (JSON-ready)."""
     return {k: v for k, v in res.items() if k not in ("x", "z")}

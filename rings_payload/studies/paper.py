@@ -41,7 +41,35 @@ DF_HZ, V_GEO, T_S, C_PAPER = 1e5, 3075.0, 300.0, 3e8
 def theta_series_skyfield(day_utc: str, step_s: float = 60.0, geo_lon=(-100.0, 80.0)):
     """theta(t) over one UTC day between the GEO baseline and SEL1, computed directly with
     Skyfield (wgs84 points at the geostationary radius, DE421 Sun and Earth, SEL1 light time
-    iterated).  Returns (offsets_s, theta_rad, ranges_m (2, n))."""
+    iterated).  Returns (offsets_s, theta_rad, ranges_m (2, n)).
+
+    Parameters
+    ----------
+    day_utc : str
+        Start of the day, a UTC timestamp
+        (:func:`rings_payload.geometry.timebase.parse_utc`).
+    step_s : float, optional
+        Sampling step (s).
+    geo_lon : sequence of two float, optional
+        East longitudes of the two GEO satellites (degrees); the baseline points from the
+        first to the second.
+
+    Returns
+    -------
+    offsets_s : numpy.ndarray
+        Seconds from ``day_utc``, ``0 .. 86400 - step_s``.
+    theta_rad : numpy.ndarray
+        ``arccos`` of the cosine between the baseline and the direction from the midpoint
+        to SEL1, in [0, pi].
+    ranges_m : numpy.ndarray
+        Light-time ranges from each satellite to SEL1 (m), shape (2, n).
+
+    Notes
+    -----
+    Both satellites are taken at the same instant; the SEL1 position in ``theta`` is the
+    one of the second satellite's light-time solution (4 iterations).  Skyfield's GCRS
+    positions throughout (an angle, so the frame's orientation does not matter).
+    """
     from skyfield.api import wgs84
 
     from rings_payload.constants import C_M_PER_S, R_EARTH_EQ_M
@@ -55,6 +83,7 @@ def theta_series_skyfield(day_utc: str, step_s: float = 60.0, geo_lon=(-100.0, 8
                 for lon in geo_lon]
 
         def l1(offsets):
+            """Geocentric SEL1 (m), shape (3, n), at ``offsets`` seconds from the day."""
             tt = skyfield_time(ts, ep, offsets)
             return l1_fraction() * (eph["sun"] - eph["earth"]).at(tt).position.m
 
@@ -73,12 +102,45 @@ def theta_series_skyfield(day_utc: str, step_s: float = 60.0, geo_lon=(-100.0, 8
 
 
 def find_epoch(theta_deg: float, day_utc: str = "2030-06-01T00:00:00Z") -> str:
+    """The minute of ``day_utc`` at which theta (:func:`theta_series_skyfield`) is nearest
+    ``theta_deg``.
+
+    Parameters
+    ----------
+    theta_deg : float
+        The wanted angle (degrees).
+    day_utc : str, optional
+        The day searched (UTC), on a 60 s grid.
+
+    Returns
+    -------
+    str
+        The epoch as a UTC timestamp with nanosecond digits.
+    """
     off, th, _ = theta_series_skyfield(day_utc)
     i = int(np.argmin(np.abs(np.degrees(th) - theta_deg)))
     return format_utc(parse_utc(day_utc), float(off[i]))
 
 
 def angle_scenario(epoch_utc: str, rate_hz: float, seed: int = 1):
+    """The paper's angle-run scenario (module notes) at ``epoch_utc``.
+
+    Parameters
+    ----------
+    epoch_utc : str
+        Session epoch (UTC).
+    rate_hz : float
+        Channel rate (Hz).
+    seed : int, optional
+        Session seed.
+
+    Returns
+    -------
+    Scenario
+        The default scenario with target SEL1, tones at 3 GHz and 3 GHz + 100 kHz, the SNR
+        overridden to 4.5 dB, the ideal clock with zero offsets and rates, and the fast
+        receiver.  The default's OD errors and a-priori target errors stay on.
+    """
     sc = scenario_mod.default()
     st = [dict(vars(s), clock_offset_s=0.0, clock_rate=0.0) for s in sc.stations]
     tones = [{"name": "s3g", "freq_hz": 3.0e9, "power_fraction": 1.0},
@@ -91,6 +153,29 @@ def angle_scenario(epoch_utc: str, rate_hz: float, seed: int = 1):
 
 def angle_run(theta_deg: float, rate_hz: float, workdir: Path, seed: int = 1,
               slice_s: float = 1.0) -> dict:
+    """One angle run of the paper's Sec. 5.2: emulate, correlate per slice, compare.
+
+    Parameters
+    ----------
+    theta_deg : float
+        The wanted angle (degrees; :func:`find_epoch` picks the epoch).
+    rate_hz : float
+        Channel rate (Hz).
+    workdir : pathlib.Path
+        Where the recordings are written.
+    seed : int, optional
+        Session seed.
+    slice_s : float, optional
+        Slice length for theta estimates (s).
+
+    Returns
+    -------
+    dict
+        The epoch and true theta, the per-slice ``series`` (``t1_s``, ``theta_rad``,
+        ``theta_sigma_rad``, ``theta_error_rad``, ``safe``), the whole-session estimate,
+        the slices' rms error, mean formal sigma and rms of ``error / sigma``, ``slips``
+        (slices with ``|error / sigma| > 5``) and ``unsafe_slices`` (ambiguity not safe).
+    """
     epoch = find_epoch(theta_deg)
     sc = angle_scenario(epoch, rate_hz, seed)
     run = generate(sc, workdir)
@@ -121,6 +206,28 @@ def angle_run(theta_deg: float, rate_hz: float, workdir: Path, seed: int = 1,
 
 
 def doppler_table(measure: bool = True, seed: int = 3) -> list[dict]:
+    """The paper's Table 3, recomputed and (optionally) measured.
+
+    Parameters
+    ----------
+    measure : bool, optional
+        Also run :func:`measured_doppler_phase` for each row (one emulation each).
+    seed : int, optional
+        Its session seed.
+
+    Returns
+    -------
+    list of dict
+        Per theta (5, 45, 85 deg): paper and recomputed ``dV_r = 2 V sin(theta)`` and
+        ``dphi = 4 pi df V sin(theta) T / c`` (and cycles), ``flag`` where the phase differs
+        from the paper by more than 5 %, a ``note`` with the ``T`` the printed phase implies,
+        and ``dphi_measured_rad`` if measured.
+
+    Notes
+    -----
+    The paper's own values: ``df = 100`` kHz, ``V = 3075`` m/s, ``T = 300`` s, ``c = 3e8``
+    m/s (:data:`DF_HZ`, :data:`V_GEO`, :data:`T_S`, :data:`C_PAPER`).
+    """
     rows = []
     for th, dv_p, dphi_p, cyc_p in PAPER_DOPPLER:
         s = math.sin(math.radians(th))
@@ -139,7 +246,30 @@ def doppler_table(measure: bool = True, seed: int = 3) -> list[dict]:
 
 
 def measured_doppler_phase(theta_deg: float, seed: int = 3) -> float:
-    """Differential tone-difference phase accumulated over T, from an emulated recording."""
+    """Differential tone-difference phase accumulated over T, from an emulated recording.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Angle between the baseline and the target (degrees), in the equatorial plane.
+    seed : int, optional
+        Session seed.
+
+    Returns
+    -------
+    float
+        ``|dd(end) - dd(start)|`` scaled from the recording's span ``(n - 1) / f_s`` to
+        :data:`T_S` (rad), with ``dd`` the difference between the satellites of the
+        unwrapped phase of tone 1 minus tone 0 (recorded phase plus ``2 pi`` the logged NCO
+        phase).
+
+    Notes
+    -----
+    The default scenario for ``T_S`` seconds, noiseless, ideal zero-offset clocks, no OD
+    error, fast receiver, ``cf32_le`` samples; the target at declination 0 and right
+    ascension ``GMST(T_S / 2) + 80 deg + theta`` (the baseline's direction at the session
+    centre, from the 100 W to the 80 E satellite).
+    """
     sc = scenario_mod.default()
     ep = sc.epoch
     from rings_payload.geometry.timebase import gmst_rad

@@ -17,6 +17,7 @@ from rings_payload.util.plots import save_png
 
 
 def _f(v, fmt=".4g"):
+    """``-`` for None, else ``format(v, fmt)``."""
     return "-" if v is None else format(v, fmt)
 
 
@@ -40,6 +41,36 @@ def link_rows() -> list[str]:
 
 
 def write_report(out_dir: Path, force: bool = False, quick: bool = False) -> Path:
+    """Run the paper's studies and write ``report.md``, its figures and ``paper.json``.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        Output folder (created if missing; a ``Path``, not a string).
+    force : bool, optional
+        Overwrite existing files.
+    quick : bool, optional
+        Shorter runs: availability every 30 min instead of 10, a 6 h clock study instead
+        of 1 day.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir / "report.md"``.
+
+    Raises
+    ------
+    OutputExistsError
+        A file exists and ``force`` is false (earlier outputs are already written).
+
+    Notes
+    -----
+    In order: the link-budget rows (:func:`link_rows`), the 2030 availability
+    (:mod:`.availability`), the Doppler table with measurements
+    (:func:`.paper.doppler_table`), four angle runs (theta ~ 22 and 72 deg at 100 Hz and
+    1 kHz) and the clock study of ``paper-rb`` with plain GNSS at 32 GHz (into
+    ``out_dir / "clock"``).
+    """
     import matplotlib
 
     matplotlib.use("Agg")

@@ -31,6 +31,7 @@ def one_core():
 
 
 def _best(fn, repeat: int) -> float:
+    """The shortest wall time (s, ``perf_counter``) of ``repeat`` calls of ``fn()``."""
     best = float("inf")
     for _ in range(repeat):
         t = time.perf_counter()
@@ -45,6 +46,7 @@ def _rng_bound(n: int):
     buf = np.empty(2 * min(n, 1 << 20), dtype=np.float32)
 
     def run():
+        """Generate the ``n`` samples once (a fresh generator each call)."""
         g = np.random.default_rng(1)
         for i in range(0, n, 1 << 20):
             k = min(1 << 20, n - i)
@@ -64,6 +66,29 @@ def _best_pair(fn, bound, repeat: int) -> tuple[float, float]:
 
 
 def firmware_bench(n: int = 1 << 22, repeat: int = 3) -> dict:
+    """The bit-exact receiver's throughput against numpy's noise generation (module notes).
+
+    Parameters
+    ----------
+    n : int, optional
+        ADC samples per timing.
+    repeat : int, optional
+        Alternating timings of each; the best is kept.
+
+    Returns
+    -------
+    dict
+        ``samples``, ``channels``, ``adc_rate_hz``, ``firmware_msps`` and ``rng_msps`` (ADC
+        samples per second / 1e6), ``firmware_ratio_to_rng`` (``t_rng / t_fw``: 1 means
+        the receiver runs as fast as drawing its input noise) and ``bound`` (text).
+
+    Notes
+    -----
+    The default scenario's receiver with one channel per tone (at most two) on fixed NCO
+    frequencies of -50 kHz + 0.37 Hz and +50 kHz - 0.21 Hz, fed complex white noise of
+    0.25 rms per component in blocks of ``block_samples`` x the decimation.  Timings are
+    not held to one core here: ``rings bench`` runs them inside :func:`one_core`.
+    """
     from firmware_model.nco import NcoSchedule
     from firmware_model.receiver import StationReceiver
 
@@ -80,6 +105,7 @@ def firmware_bench(n: int = 1 << 22, repeat: int = 3) -> dict:
     block = sc.receiver.block_samples * cfg.decimation
 
     def run_fw():
+        """A fresh receiver through all ``n`` samples, block by block."""
         rx = StationReceiver(cfg, 1.0, scheds, [1 << 16] * len(scheds))
         for i in range(0, n, block):
             rx.process(x[i: i + block])
@@ -103,7 +129,23 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
     included; the default scenario's narrow channels make it mostly fixed cost: see
     ``tone_msps`` of :func:`fx_bench` for the throughput).  A
     session also has a fixed cost (orbits, delay models, AGC settling, metadata: ~50 ms),
-    which weighs on short sessions."""
+    which weighs on short sessions.
+
+    Parameters
+    ----------
+    duration_s : float, optional
+        Session length (s); None: the default scenario's.
+    repeat : int, optional
+        Alternating timings of generation and its bound; the best is kept (the
+        correlator: best of 2).
+
+    Returns
+    -------
+    dict
+        ``emulator_duration_s``, ``emulator_adc_samples`` (both stations),
+        ``emulator_msps``, ``rng_msps_same_count``, ``emulator_ratio_to_rng``,
+        ``tone_samples_default``, ``tone_msps_default`` and ``bound`` (text).
+    """
     import tempfile
 
     from rings_payload.correlator.pipeline import correlate
@@ -123,6 +165,7 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
         runs = []
 
         def gen():
+            """One generation into a new folder (kept, for the correlator timing)."""
             runs.append(generate(sc, f"{d}/r{len(runs)}"))
 
         t_gen, t_rng = _best_pair(gen, run_rng, repeat)
@@ -139,7 +182,19 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
 
 def fx_scenario(duration_s: float):
     """The FX benchmarks' session: the default scenario with ~20 ksym/s telemetry on a
-    32 GHz carrier and a 100 kHz channel (fast receiver)."""
+    32 GHz carrier and a 100 kHz channel (fast receiver).
+
+    Parameters
+    ----------
+    duration_s : float
+        Session length (s).
+
+    Returns
+    -------
+    Scenario
+        Tones ``tlm`` (32 GHz, PM-BPSK, 1.2 rad, 19 876.5 sym/s) and ``t100k``
+        (32 GHz + 100 kHz); channel rate 100 kHz, decimation 4, 1000-sample frames.
+    """
     tones = [{"name": "tlm", "freq_hz": 32e9, "modulation": "pm-bpsk", "mod_index_rad": 1.2,
               "symbol_rate_hz": 19876.5}, {"name": "t100k", "freq_hz": 32.0001e9}]
     return scenario_mod.default().replace(
@@ -156,7 +211,23 @@ def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
     The recordings' SHA-512 check (a separate pass over the files, ~0.7 GB/s) is made once,
     before the timing, and reported on its own (``sha512_s``).  Then the tone correlator
     over the same session's four recordings (``tone_msps``: recorded samples per second,
-    both passes included)."""
+    both passes included).
+
+    Parameters
+    ----------
+    duration_s : float, optional
+        Session length (s).
+    repeat : int, optional
+        Alternating timings of the FX and its FFT bound; the best is kept.
+
+    Returns
+    -------
+    dict
+        ``fx_duration_s``, ``fx_fft_len``, ``fx_samples_per_stream``,
+        ``fx_msps_per_stream``, ``fft_msps_per_stream``, ``fx_ratio_to_fft``,
+        ``sha512_s``, ``fx_ratio_to_fft_with_sha512``, ``tone_samples``, ``tone_msps``
+        and ``fx_bound`` (text).
+    """
     import tempfile
 
     from scipy import fft as sfft
@@ -180,6 +251,7 @@ def fx_bench(duration_s: float = 120.0, repeat: int = 3) -> dict:
         B = max(1, BATCH_SAMPLES // res.fft_len)
 
         def bound():
+            """The FFTs of two streams of the FX's segments, in its batch size."""
             for _ in range(2):  # two streams
                 for b in range(0, rows, B):
                     sfft.fft(x[b: b + B], axis=1)

@@ -54,7 +54,35 @@ DEFAULT_DIR = Path(__file__).resolve().parents[2] / "iq_vectors"
 
 @dataclass(frozen=True)
 class VectorDef:
-    """One golden vector: a firmware configuration and its deterministic input."""
+    """One golden vector: a firmware configuration and its deterministic input.
+
+    Attributes
+    ----------
+    name, description : str
+        Folder name under ``iq_vectors/`` and one line for ``config.json``.
+    config : FirmwareConfig
+        The receiver (one channel).
+    adc_rate_hz : float
+        ADC sample rate (Hz).
+    n_samples : int
+        ADC samples of input.
+    tone_if_hz : float
+        Input tone frequency at ``n = 0`` (Hz), and the NCO's frequency.
+    tone_rate_hz_per_s : float
+        Linear frequency ramp of the tone (Hz/s).
+    tone_amplitude : float
+        Tone amplitude relative to the noise sigma per component.
+    noise : bool
+        Add complex white noise of unit variance per component.
+    seed : int
+        Seed of the noise (``numpy.random.default_rng``).
+    interval_samples : int
+        ADC samples per NCO schedule interval.
+    nco_ramp : bool
+        The NCO follows the ramp (F1 != 0) instead of a fixed frequency.
+    extra : dict
+        Unused by the generator.
+    """
 
     name: str
     description: str
@@ -73,6 +101,7 @@ class VectorDef:
 
 def _cfg(bits, mode="uniform", encoding="twos", out_bits=16, order=3, ratio=8, taps=31,
          lut=(10, 12), upd=64):
+    """A small :class:`FirmwareConfig`: 32-bit NCO, CIC delay 1, FIR decimating by 2."""
     return FirmwareConfig(adc=AdcConfig(bits, encoding, mode),
                           nco=NcoConfig(32, lut[0], lut[1], upd),
                           cic=CicConfig(order, ratio, 1), fir=FirConfig(taps, 2, 16),
@@ -96,6 +125,12 @@ VECTORS: tuple[VectorDef, ...] = (
 
 
 def _input(v: VectorDef) -> np.ndarray:
+    """The ADC input, AGC gain applied, as complex64 (module notes).
+
+    ``x_n = A exp(2 pi j (f t + r t^2 / 2 + 1/8)) + noise``, ``t = n / f_s``, times the
+    ADC's ``gain_for`` the total rms per component ``sqrt((2 + A^2) / 2)`` (noise on) or
+    ``A / sqrt(2)``.
+    """
     n = np.arange(v.n_samples, dtype=float)
     t = n / v.adc_rate_hz
     ph = v.tone_if_hz * t + 0.5 * v.tone_rate_hz_per_s * t * t + 0.125
@@ -109,10 +144,13 @@ def _input(v: VectorDef) -> np.ndarray:
 
 
 def _schedule(v: VectorDef) -> NcoSchedule:
+    """The NCO schedule: the tone's frequency (ramping if ``nco_ramp``), one interval more
+    than the samples need."""
     n_int = -(-v.n_samples // v.interval_samples) + 1
     fs = v.adc_rate_hz
 
     def freq(n):
+        """NCO frequency (Hz) at ADC sample ``n``."""
         n = np.asarray(n, dtype=float)
         return v.tone_if_hz + (v.tone_rate_hz_per_s * n / fs if v.nco_ramp else 0.0 * n)
 
@@ -120,7 +158,27 @@ def _schedule(v: VectorDef) -> NcoSchedule:
 
 
 def run(v: VectorDef) -> tuple[dict[str, np.ndarray], dict]:
-    """Every stage's output (interleaved integers / complex64 input) and the config JSON."""
+    """Every stage's output (interleaved integers / complex64 input) and the config JSON.
+
+    Parameters
+    ----------
+    v : VectorDef
+        The vector.
+
+    Returns
+    -------
+    stages : dict of numpy.ndarray
+        Per stage of :data:`STAGES`: ``input`` complex64, the others interleaved integer
+        components.
+    meta : dict
+        ``config.json``'s content (its ``stages`` entry still empty).
+
+    Notes
+    -----
+    The output gain is settled first on a probe receiver over the first
+    ``(first_output + settle_outputs) x decimation`` ADC samples (or all of them), then
+    a fresh receiver with that gain processes the whole input.
+    """
     x = _input(v)
     xin = x.astype(np.complex128)
     sched = _schedule(v)
@@ -153,6 +211,7 @@ def run(v: VectorDef) -> tuple[dict[str, np.ndarray], dict]:
 
 
 def _datatype(stage: str, v: VectorDef) -> str:
+    """The SigMF datatype of a stage's file (module table)."""
     if stage == "input":
         return "cf32_le"
     if stage == "adc":
@@ -163,6 +222,7 @@ def _datatype(stage: str, v: VectorDef) -> str:
 
 
 def _stage_meta(v: VectorDef, stage: str, n: int) -> dict:
+    """The SigMF global fields of a stage's recording (its sample rate after decimation)."""
     rate = v.adc_rate_hz
     if stage == "cic":
         rate /= v.config.cic.ratio
@@ -177,7 +237,28 @@ def _stage_meta(v: VectorDef, stage: str, n: int) -> dict:
 
 
 def write(v: VectorDef, out_dir: Path, force: bool = False) -> dict:
-    """Write one vector's stage recordings and ``config.json``."""
+    """Write one vector's stage recordings and ``config.json``.
+
+    Parameters
+    ----------
+    v : VectorDef
+        The vector.
+    out_dir : path-like
+        Parent folder; the files go to ``out_dir / v.name``.
+    force : bool, optional
+        Overwrite existing files.
+
+    Returns
+    -------
+    dict
+        The ``config.json`` content, with each stage's file, datatype, SHA-512 and sample
+        count.
+
+    Raises
+    ------
+    OutputExistsError
+        Any of the vector's files exists and ``force`` is false (checked before writing).
+    """
     d = Path(out_dir) / v.name
     stages, meta = run(v)
     paths = [d / "config.json"] + [p for s in STAGES for p in paths_for(d / s)]
@@ -200,10 +281,25 @@ def write(v: VectorDef, out_dir: Path, force: bool = False) -> dict:
 
 
 def write_all(out_dir: Path = DEFAULT_DIR, force: bool = False) -> list[dict]:
+    """:func:`write` every vector of :data:`VECTORS`.
+
+    Parameters
+    ----------
+    out_dir : path-like, optional
+        Parent folder (default: the checkout's ``iq_vectors/``).
+    force : bool, optional
+        Overwrite existing files.
+
+    Returns
+    -------
+    list of dict
+        Each vector's ``config.json`` content.
+    """
     return [write(v, out_dir, force) for v in VECTORS]
 
 
 def _read_stage(d: Path, stage: str, dt: str) -> np.ndarray:
+    """A stage file's raw components; :class:`RecordingError` if it is missing."""
     data = paths_for(d / stage)[0]
     if not data.exists():
         raise RecordingError(f"{data}: missing (regenerate with iq_vectors/regenerate.py)")

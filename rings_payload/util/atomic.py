@@ -18,6 +18,20 @@ os.umask(_UMASK)
 
 
 def refuse_existing(paths, force: bool) -> None:
+    """Raise if any of ``paths`` exists, unless ``force``.
+
+    Parameters
+    ----------
+    paths : iterable of path-like
+        The outputs about to be written.
+    force : bool
+        Overwriting is allowed: check nothing.
+
+    Raises
+    ------
+    OutputExistsError
+        The first existing path (the message suggests ``--force``).
+    """
     for p in paths:
         if Path(p).exists() and not force:
             raise OutputExistsError(f"{p}: already exists; pass --force to overwrite it")
@@ -25,7 +39,33 @@ def refuse_existing(paths, force: bool) -> None:
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path, force: bool = False):
-    """Yield a temporary path; on success it is renamed to ``path``."""
+    """Yield a temporary path; on success it is renamed to ``path``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The final file (its folder is created if missing).
+    force : bool, optional
+        Allow replacing an existing ``path``.
+
+    Yields
+    ------
+    pathlib.Path
+        An empty temporary file ``.<name>.*.tmp`` beside ``path``, for the caller to write.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false (checked on entry, before anything is
+        created).
+
+    Notes
+    -----
+    On a normal exit the file gets mode ``0o666`` less the process umask (as a plain
+    ``open`` would; ``mkstemp`` makes it 0600) and replaces ``path`` with ``os.replace``;
+    on any exception, ``KeyboardInterrupt`` included, it is deleted and the exception
+    propagates.
+    """
     path = Path(path)
     refuse_existing([path], force)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -42,5 +82,21 @@ def atomic_path(path: str | Path, force: bool = False):
 
 
 def write_text_atomic(path: str | Path, text: str, force: bool = False) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_path`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    text : str
+        Its content.
+    force : bool, optional
+        Allow replacing an existing file.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and ``force`` is false.
+    """
     with atomic_path(path, force) as tmp:
         tmp.write_text(text, encoding="utf-8")

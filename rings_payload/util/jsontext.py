@@ -15,7 +15,41 @@ _SCALARS = (str, int, float, bool, type(None))
 
 
 def dumps(obj, indent: int = 1, default=None, _level: int = 0) -> str:
-    """``obj`` as JSON text (see module docstring); ``default`` as for :func:`json.dumps`."""
+    """``obj`` as JSON text (see module docstring); ``default`` as for :func:`json.dumps`.
+
+    Parameters
+    ----------
+    obj : object
+        Dicts, lists and tuples are laid out here; anything else goes to ``json.dumps``.
+    indent : int, optional
+        Spaces per nesting level.
+    default : callable, optional
+        Converter for objects JSON cannot encode (as :func:`json.dumps`).
+    _level : int, optional
+        Nesting depth (internal, for the recursion).
+
+    Returns
+    -------
+    str
+        The text: one key per line; a list or tuple of plain scalars (``str``, ``int``,
+        ``float``, ``bool``, None) on one line; other lists one element per line.
+
+    Notes
+    -----
+    Keys are written as ``json.dumps(str(k))``, so non-string keys differ from
+    ``json.dumps``: ``True`` and ``None`` become ``"True"`` and ``"None"`` (``json``
+    writes ``"true"``, ``"null"``); integer and finite float keys agree.
+
+    Examples
+    --------
+    >>> print(dumps({"f": [1.0, 2.0], "g": {"h": "x"}}))
+    {
+     "f": [1.0, 2.0],
+     "g": {
+      "h": "x"
+     }
+    }
+    """
     pad = " " * (indent * (_level + 1))
     end = " " * (indent * _level)
     if isinstance(obj, dict):

@@ -21,7 +21,27 @@ class SchedulerError(RingsError):
 
 @contextlib.contextmanager
 def client_for(scheduler: str | None, workers: int):
-    """A ``distributed.Client``: on ``scheduler`` if given, else on a new local cluster."""
+    """A ``distributed.Client``: on ``scheduler`` if given, else on a new local cluster.
+
+    Parameters
+    ----------
+    scheduler : str or None
+        Address of a running scheduler (``tcp://HOST:PORT``); empty or None: a new
+        ``LocalCluster``.
+    workers : int
+        Worker processes of the local cluster (one thread each, bound to 127.0.0.1, the
+        dashboard on any free port).
+
+    Yields
+    ------
+    distributed.Client
+        Closed on exit, with the local cluster if one was made.
+
+    Raises
+    ------
+    SchedulerError
+        ``scheduler`` cannot be reached within 10 s (or is not a valid address).
+    """
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -50,7 +70,37 @@ def client_for(scheduler: str | None, workers: int):
 
 def map_tasks(fn: Callable, tasks: Sequence, scheduler: str | None = None, workers: int = 2,
               progress: Callable[[int], None] | None = None) -> list:
-    """``[fn(t) for t in tasks]``, in order, serially or on Dask (see module docstring)."""
+    """``[fn(t) for t in tasks]``, in order, serially or on Dask (see module docstring).
+
+    Parameters
+    ----------
+    fn : callable
+        A picklable top-level function of one task.
+    tasks : sequence
+        The tasks (picklable).
+    scheduler : str, optional
+        Address of a running Dask scheduler; None: a local cluster, or serial.
+    workers : int, optional
+        Local worker processes; ``<= 0`` (and no ``scheduler``) runs serially in this
+        process.
+    progress : callable, optional
+        Called with 1 as each task completes (in completion order on Dask).
+
+    Returns
+    -------
+    list
+        The results, in the order of ``tasks``.
+
+    Raises
+    ------
+    SchedulerError
+        ``scheduler`` cannot be reached.
+
+    Notes
+    -----
+    On Dask the tasks are submitted with ``pure=False`` (every task runs, even two equal
+    ones); an exception in a task is re-raised here by ``Future.result``.
+    """
     if not scheduler and workers <= 0:
         out = []
         for t in tasks:
