@@ -6,7 +6,9 @@
   modules, belongs to the emulator or the scenario (``truth.h5`` lives in the emulator).
 * The recordings' package knows nothing of the emulator or the scenario either.
 * ``firmware_model`` is pure: it imports nothing of ``rings_payload``.
-* No module over ~400 lines unless its docstring says why (a line ``Size: ...``).
+* No module over 300 lines of code (docstrings, comments and blank lines not counted:
+  numpydoc docstrings are welcome however long) unless its docstring says why (a line
+  ``Size: ...``).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("rings_payload", "firmware_model")
-MAX_LINES = 400
+MAX_LINES = 300
 
 
 def _modules() -> dict[str, Path]:
@@ -105,7 +107,8 @@ def _cycles() -> list[list[str]]:
 def test_the_graph_is_read():
     # a reader that saw no imports would pass every rule below
     assert len(MODULES) > 60
-    assert "rings_payload.recording.reader" in GRAPH["rings_payload.correlator.pipeline"]
+    assert "rings_payload.correlator.inputs" in GRAPH["rings_payload.correlator.pipeline"]
+    assert "rings_payload.recording.reader" in _closure("rings_payload.correlator.pipeline")
     assert "rings_payload.emulator.model" in _closure("rings_payload.emulator.session")
 
 
@@ -133,15 +136,35 @@ def test_what_a_package_may_not_reach(package, forbidden):
     assert bad == {}, f"{package} must not import {forbidden} (directly or not): {bad}"
 
 
+def code_lines(text: str) -> int:
+    """Lines of code of a module: not blank, not only a comment, not inside a docstring."""
+    tree = ast.parse(text)
+    doc_lines = set()
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(body, list) and body and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            doc_lines.update(range(body[0].lineno, body[0].end_lineno + 1))
+    return sum(1 for i, line in enumerate(text.splitlines(), 1)
+               if line.strip() and not line.strip().startswith("#") and i not in doc_lines)
+
+
+def test_code_lines_counts_code_only():
+    text = '"""Doc\n\nmore."""\n\n# c\nx = 1\n\n\ndef f():\n    """Doc."""\n    return x\n'
+    assert code_lines(text) == 3
+
+
 def test_modules_are_small_or_say_why():
     long = {}
     for name, path in MODULES.items():
         text = path.read_text(encoding="utf-8")
-        n = text.count("\n")
+        n = code_lines(text)
         doc = ast.get_docstring(ast.parse(text)) or ""
         if n > MAX_LINES and "Size:" not in doc:
             long[name] = n
-    assert long == {}, f"modules over {MAX_LINES} lines without a 'Size:' reason: {long}"
+    assert long == {}, (f"modules over {MAX_LINES} lines of code without a 'Size:' reason: "
+                        f"{long}")
 
 
 def test_every_module_says_what_it_is():

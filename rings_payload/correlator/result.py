@@ -1,0 +1,210 @@
+"""The tone correlator's result: the delay solution, per-tone phases and the angle, with the
+summary ``rings correlate`` prints and writes (and, given the truth, its errors).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rings_payload.clocks.gnss import (
+    ClockEstimate,
+)
+from rings_payload.correlator.ambiguity import DelaySolution
+from rings_payload.correlator.inputs import RecordingSet, masked_spans
+
+
+def wrap(x):
+    """Phases wrapped to [-pi, pi): ``(x + pi) mod 2 pi - pi``.
+
+    Parameters
+    ----------
+    x : float or array_like
+        Phases, rad.
+
+    Returns
+    -------
+    ndarray
+        Same shape (a 0-d array for a scalar).
+
+    Examples
+    --------
+    >>> float(wrap(3 * np.pi / 2))
+    -1.5707963267948966
+    """
+    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass
+class CorrelationResult:
+    """The tone correlation of one session (:func:`correlate`).
+
+    Attributes
+    ----------
+    rs : RecordingSet
+        The recordings used.
+    t1_s, t2_s : float
+        The epochs: station 1's and station 2's (true) reception times of one a-priori
+        wavefront, symmetric about the centre of the recordings' overlap.
+    apriori_delay_s : float
+        ``t1_s - t2_s``, the a-priori differential delay.
+    apriori_sigma_s : float
+        Its 1-sigma (:meth:`.apriori.GroundModel.apriori_delay_sigma_s`, at least 1e-15).
+    g : float
+        ``1 - d dtau_2 / dt`` at ``t2_s`` (:mod:`.ambiguity`).
+    phases : dict
+        ``(station_index, tone_index) -> TonePhase``, station 1's at ``t1_s``, station 2's
+        at ``t2_s``.
+    diff_phase_rad : ndarray
+        Per tone, ``D_k = wrap(phase_1 - phase_2)`` (station 1 minus station 2).
+    diff_sigma_rad : ndarray
+        Their formal 1-sigma, ``sqrt(sigma_1^2 + sigma_2^2)``.
+    solution : DelaySolution
+        The group delay ``t1 - t2`` (and the phase delay where resolved).
+    theta_rad, theta_sigma_rad : float
+        The near-field angle between the baseline and the target
+        (:func:`~rings_payload.geometry.angle.solve_theta` at ``t1_s``) and its sigma from
+        the group delay's sigma alone (``|d theta / d delay| sigma_s``; the clock term is
+        not in it).
+    theta_plane_wave_rad : float
+        The paper's plane-wave inversion ``arccos(c delay / B)``, for comparison.
+    baseline_m : float
+        ``B = |X_2(t2) - X_1(t1)|`` of the angle solution's wavefront (the ground's
+        ephemerides), m.
+    clocks : list of ClockEstimate
+        The ground's clock estimates, per station.
+    clock_windows_s : list of float
+        The windows they were fitted over.
+    clock_sigma_s : float
+        Predicted differential residual clock error, s (not in ``solution.sigma_s``).
+    """
+
+    rs: RecordingSet
+    t1_s: float
+    t2_s: float
+    apriori_delay_s: float
+    apriori_sigma_s: float
+    g: float
+    phases: dict  # (j, k) -> TonePhase
+    diff_phase_rad: np.ndarray
+    diff_sigma_rad: np.ndarray
+    solution: DelaySolution
+    theta_rad: float
+    theta_sigma_rad: float
+    theta_plane_wave_rad: float
+    baseline_m: float
+    clocks: list[ClockEstimate]
+    clock_windows_s: list[float]
+    clock_sigma_s: float  # predicted differential residual clock error (not in delay_sigma_s)
+
+    def summary(self, truth=None) -> dict:
+        """The result as the JSON summary (and ``result.h5``) carries it.
+
+        Parameters
+        ----------
+        truth : Truth, optional
+            The emulator's ``truth.h5`` (:class:`rings_payload.emulator.truth.Truth`), read
+            only to report errors: adds ``delay_true_s``, ``delay_error_s``,
+            ``theta_true_rad``, ``theta_error_rad`` (and ``phase_delay_error_s``),
+            ``clock_residual_s`` per station with ``clock_differential_residual_s``, and
+            per tone ``diff_phase_error_rad`` and ``crlb_rad``.
+
+        Returns
+        -------
+        dict
+            The delay and angle with their sigmas, the ladder, the clock estimates, per
+            tone the differential phases, SNRs (dB, ``snr_per_sample``) and residual rates
+            (Hz), and the data loss per channel.
+
+        Notes
+        -----
+        ``delay_sigma_total_s = hypot(delay_sigma_s, clock_sigma_s)``.
+        ``tone_phase_sigma_rad`` is the reference tone's ``diff_sigma_rad``.
+        ``tone_phase_crlb_rad`` is ``sqrt(sum_j 1 / (2 N_j SNR_j kappa_j))`` over the two
+        stations' reference-tone estimates; with ``truth`` it is replaced by the CRLB from
+        the true link budget (:meth:`~rings_payload.emulator.truth.Truth.crlb_phase_rad`).
+        ``clock_residual_s`` is the intercept at ``t_ev`` of the least-squares line through
+        ``x - x_hat`` over the reference tone's segment times (what the phase fit sees).
+        ``diff_phase_error_rad`` is ``wrap(D_k - 2 pi f_k g (apriori_delay_s - delay_true))``.
+        """
+        s = self.solution
+        d = {
+            "session": self.rs.recs[(0, 0)].glob["rings:session"],
+            "stations": self.rs.station_ids,
+            "tones_hz": self.rs.freqs_hz,
+            "t1_s": self.t1_s, "t2_s": self.t2_s,
+            "apriori_delay_s": self.apriori_delay_s,
+            "delay_s": s.delay_s, "delay_sigma_s": s.sigma_s,
+            "phase_delay_s": s.phase_delay_s, "phase_delay_sigma_s": s.phase_delay_sigma_s,
+            "theta_rad": self.theta_rad, "theta_sigma_rad": self.theta_sigma_rad,
+            "theta_deg": math.degrees(self.theta_rad),
+            "theta_plane_wave_rad": self.theta_plane_wave_rad,
+            "baseline_m": self.baseline_m,
+            "ambiguity_ladder": [vars(st) for st in s.stages],
+            "ambiguity_safe": s.all_safe,
+            "tone_phase_sigma_rad": float(self.diff_sigma_rad[0]),
+            "tone_phase_crlb_rad": None,
+            "clock_sigma_s": self.clock_sigma_s,
+            "delay_sigma_total_s": math.hypot(s.sigma_s, self.clock_sigma_s),
+            "clock_estimate": [
+                {"station": sid, "x_hat_s": float(c(t)), "rate": float(c.coef[1])
+                 if c.coef.size > 1 else 0.0, "comparisons": c.n_used, "window_s": w,
+                 "sigma_offset_s": c.sigma_offset_s,
+                 "jump": ({"kind": c.jump_kind, "t_s": c.jump_t_s, "size": c.jump_size}
+                          if c.jump_kind else None)}
+                for sid, c, t, w in zip(self.rs.station_ids, self.clocks, (self.t1_s, self.t2_s),
+                                        self.clock_windows_s, strict=True)],
+            "tones": [],
+            "unpaired_channels": self.rs.unpaired,
+            "data_loss": [
+                {"station": self.rs.station_ids[j], "tone": self.rs.tone_names[k],
+                 "valid_fraction": p.valid_fraction,
+                 "masked_s": masked_spans(self.rs.recs[(j, k)]),
+                 "adc_clipped_components": self.rs.recs[(j, k)].glob["rings:receiver"].get(
+                     "counters", {}).get("adc_clipped_components")}
+                for (j, k), p in sorted(self.phases.items())],
+        }
+        n_ref = [self.phases[(j, 0)].n_samples for j in range(2)]
+        snr_ref = [self.phases[(j, 0)].snr_per_sample * self.phases[(j, 0)].kappa
+                   for j in range(2)]  # the white-equivalent SNR that sets the phase noise
+        d["tone_phase_crlb_rad"] = math.sqrt(sum(1 / (2 * n * q) for n, q in zip(n_ref, snr_ref,
+                                                                                 strict=True)))
+        for k, name in enumerate(self.rs.tone_names):
+            p1, p2 = self.phases[(0, k)], self.phases[(1, k)]
+            d["tones"].append({
+                "name": name, "freq_hz": self.rs.freqs_hz[k],
+                "diff_phase_rad": float(self.diff_phase_rad[k]),
+                "diff_phase_sigma_rad": float(self.diff_sigma_rad[k]),
+                "snr_per_sample_db": [10 * math.log10(p.snr_per_sample) for p in (p1, p2)],
+                "residual_rate_hz": [p.rate_rad_per_s / (2 * np.pi) for p in (p1, p2)],
+                "n_samples": [p1.n_samples, p2.n_samples],
+            })
+        if truth is not None:
+            dt = truth.delay_at(self.t1_s)
+            th = truth.theta_at(self.t1_s)
+            d.update({
+                "delay_true_s": dt, "delay_error_s": s.delay_s - dt,
+                "theta_true_rad": th, "theta_error_rad": self.theta_rad - th,
+            })
+            if s.phase_delay_s is not None:
+                d["phase_delay_error_s"] = s.phase_delay_s - dt
+            # the clock residual x - x_hat as the phase fit sees it: its least-squares line
+            # over the session's segments, at the evaluation epoch
+            res = []
+            for j, (sid, c) in enumerate(zip(self.rs.station_ids, self.clocks, strict=True)):
+                p = self.phases[(j, 0)]
+                eps = truth.clock_x_s(sid, p.seg_t_s) - c(p.seg_t_s)
+                a1, a0 = np.polyfit(p.seg_t_s - p.t_ev_s, eps, 1)
+                res.append(float(a0))
+            d["clock_residual_s"] = res
+            d["clock_differential_residual_s"] = res[0] - res[1]
+            ids = self.rs.station_ids
+            d["tone_phase_crlb_rad"] = truth.crlb_phase_rad(
+                ids, self.rs.tone_names[0], min(n_ref))
+            for k, t in enumerate(d["tones"]):
+                true_d = 2 * np.pi * self.rs.freqs_hz[k] * self.g * (self.apriori_delay_s - dt)
+                t["diff_phase_error_rad"] = float(wrap(self.diff_phase_rad[k] - true_d))
+                t["crlb_rad"] = truth.crlb_phase_rad(ids, t["name"], min(t["n_samples"]))
+        return d
