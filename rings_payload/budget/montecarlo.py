@@ -158,8 +158,8 @@ def run_one(task: dict) -> dict:
         ``source``, ``k``, ``seed`` and the session's errors against the truth:
         ``delay_error_s``, ``theta_error_rad``, ``phase_error_rad`` (first tone's
         differential phase) and ``phase_crlb_rad``, ``delay_sigma_s``, ``snr_db`` (the
-        first tone's mean measured SNR per sample), ``clock_sigma_s``, ``baseline_m`` and
-        ``theta_rad`` (true).
+        first tone's SNR per sample as the correlator estimates it, mean of the two
+        stations' dB), ``clock_sigma_s``, ``baseline_m`` and ``theta_rad`` (true).
     """
     from rings_payload.correlator.pipeline import correlate
     from rings_payload.emulator.session import generate

@@ -69,7 +69,19 @@ def wide_tones(scn: Scenario) -> list[dict]:
 
 
 def geometry(scn: Scenario) -> tuple[float, float]:
-    """Baseline length and theta at the session centre (true geometry of the scenario)."""
+    """Baseline length and theta at the session centre (true geometry of the scenario).
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario (its session model is built: true orbits and target).
+
+    Returns
+    -------
+    tuple of float
+        ``(baseline_m, theta_rad)`` of the wavefront station 1 receives at
+        ``t = duration_s / 2`` (:func:`~rings_payload.geometry.angle.theta_of`).
+    """
     from rings_payload.emulator.model import build
     from rings_payload.geometry.angle import theta_of
     from rings_payload.geometry.lighttime import wavefront_at_station1

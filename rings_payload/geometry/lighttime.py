@@ -138,8 +138,9 @@ def relative_delay_s(station: Ephemeris, target: Target, ref: DelayReference, t_
         |a| - |a_ref| = (a - a_ref) . (a + a_ref) / (|a| + |a_ref|)
         a - a_ref = (X_j(t) - X_ref) - (X_T(e) - X_T(e_ref))
 
-    The result is only as good as the target's displacement: exact zero for a fixed target,
-    a plain difference of interpolated positions for SEL1 and tabulated targets.
+    The result is only as good as the target's displacement: exact zero for a fixed target
+    (or a static table), a plain difference of interpolated positions for SEL1 and a moving
+    table.
     """
     t = np.atleast_1d(np.asarray(t_rx_s, dtype=float))
     x = station.position_m(t)

@@ -309,7 +309,22 @@ def _read_stage(d: Path, stage: str, dt: str) -> np.ndarray:
 
 def verify(out_dir: Path = DEFAULT_DIR) -> list[dict]:
     """Regenerate every vector and compare with the files bit for bit.  Returns one row per
-    vector: ``ok`` and, when not, the first stage and sample index that differ."""
+    vector: ``ok`` and, when not, the first stage and sample index that differ.
+
+    Parameters
+    ----------
+    out_dir : path-like, optional
+        Parent folder of the vectors (default: the checkout's ``iq_vectors/``).
+
+    Returns
+    -------
+    list of dict
+        Per vector of :data:`VECTORS`: ``name``, ``ok``, ``stage`` and ``sample`` (the first
+        difference, or None) and ``detail``: a missing file, a different length, the first
+        differing component, or a data file whose SHA-512 does not match its metadata's
+        ``core:sha512``.  Stages are checked in :data:`STAGES` order and the first failure
+        ends a vector's check.
+    """
     rows = []
     for v in VECTORS:
         d = Path(out_dir) / v.name
