@@ -171,3 +171,15 @@ def test_every_module_says_what_it_is():
     missing = [name for name, path in MODULES.items()
                if not ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")))]
     assert missing == []
+
+
+def test_every_public_function_and_class_is_documented():
+    """Public (no leading underscore) functions, classes and methods have docstrings (the
+    numpydoc sections are for review to judge; their examples run as doctests)."""
+    bare = []
+    for name, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (isinstance(node, ast.FunctionDef | ast.ClassDef)
+                    and not node.name.startswith("_") and not ast.get_docstring(node)):
+                bare.append(f"{name}:{node.lineno}:{node.name}")
+    assert bare == []

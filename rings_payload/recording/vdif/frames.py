@@ -47,9 +47,34 @@ PREFERRED_MIN_FRAMES_PER_SECOND = 2
 
 
 def samples_per_frame(fs: int, bits: int, where: str) -> int:
-    """The largest frame (samples) with a whole number of 8-byte payload units, at most
-    :data:`MAX_PAYLOAD_BYTES` of payload and an integer number of frames per second, at
-    least :data:`PREFERRED_MIN_FRAMES_PER_SECOND` of them when the rate allows it."""
+    """Samples per VDIF frame for a sample rate and a component width.
+
+    Parameters
+    ----------
+    fs : int
+        Sample rate, complex samples per second (an integer: VDIF counts frames per second).
+    bits : int
+        Bits per component (8, 4 or 2).
+    where : str
+        What an error names as the place (the metadata file).
+
+    Returns
+    -------
+    int
+        The largest frame with a whole number of 8-byte payload units, at most
+        :data:`MAX_PAYLOAD_BYTES` of payload and an integer number of frames per second,
+        at least :data:`PREFERRED_MIN_FRAMES_PER_SECOND` of them when the rate allows it.
+
+    Raises
+    ------
+    RecordingError
+        No such frame: ``fs`` is not a multiple of the samples in 8 payload bytes.
+
+    Examples
+    --------
+    >>> samples_per_frame(1000, 8, "x"), samples_per_frame(1000, 4, "x")
+    (500, 200)
+    """
     step = FRAME_LENGTH_UNIT_BYTES * 8 // (2 * bits)  # samples per 8 payload bytes
     max_spf = MAX_PAYLOAD_BYTES * 8 // (2 * bits)
     for min_fps in (PREFERRED_MIN_FRAMES_PER_SECOND, 1):
@@ -64,7 +89,32 @@ def samples_per_frame(fs: int, bits: int, where: str) -> int:
 
 
 def reference_epoch(start: np.datetime64, where: str) -> tuple[int, int]:
-    """(``ref_epoch`` index, epoch in ns since 1970) of the half-year containing ``start``."""
+    """The VDIF reference epoch of a start time: the half-year (1 January or 1 July,
+    00:00 UTC) that contains it.
+
+    Parameters
+    ----------
+    start : numpy.datetime64
+        The recordings' start (UTC).
+    where : str
+        What an error names as the place (the metadata file).
+
+    Returns
+    -------
+    tuple of int
+        ``(index, epoch_ns)``: the header's 6-bit ``ref_epoch`` (half-years since 2000-01-01)
+        and the epoch in ns since 1970-01-01 (numpy's POSIX-style UTC, no leap seconds).
+
+    Raises
+    ------
+    RecordingError
+        ``start`` before 2000 or after the last epoch the 6-bit field holds (2031-07-01).
+
+    Examples
+    --------
+    >>> reference_epoch(np.datetime64("2030-06-01T00:00:00"), "x")[0]
+    60
+    """
     month = int(start.astype("datetime64[M]").astype(np.int64))  # months since 1970-01
     year, m0 = 1970 + month // 12, month % 12
     index = 2 * (year - 2000) + (1 if m0 >= 6 else 0)
