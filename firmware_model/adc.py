@@ -53,7 +53,27 @@ MODES = ("uniform", "vlbi2")
 
 @dataclass(frozen=True)
 class AdcConfig:
-    """The ADC and its decoder (parameters declared with :func:`~firmware_model.params.param`)."""
+    """The ADC and its decoder (parameters declared with :func:`~firmware_model.params.param`).
+
+    Parameters
+    ----------
+    bits : int, default 8
+        Bits per component ``N``, 1 to 16.
+    encoding : {"twos", "offset"}, default "twos"
+        Wire format of the codes: two's complement ``c``, or offset binary ``c + 2^(N-1)``.
+    mode : {"uniform", "vlbi2"}, default "uniform"
+        Uniform mid-rise quantiser (levels ``2c + 1``), or the optimal 2-bit VLBI levels
+        (:data:`VLBI2_LEVELS`; needs ``bits = 2``).
+    rms_fraction : float, default 0.25
+        Input AGC target, RMS per component as a fraction of full scale, in (0, 1]; unused
+        in ``vlbi2`` mode, whose target is ``0.5 / 0.9816`` (:attr:`target_rms`).
+
+    Raises
+    ------
+    ValueError
+        One line naming an illegal parameter, its value and what it accepts
+        (:func:`~firmware_model.params.check`); ``vlbi2`` with ``bits != 2``.
+    """
 
     STAGE: ClassVar[str] = "adc"
 
@@ -89,18 +109,35 @@ class AdcConfig:
 
     @property
     def level_format(self) -> QFormat:
+        """Format of the decoded levels: ``Q(N+1).0`` (uniform), ``Q7.0`` (``vlbi2``)."""
         return QFormat(7) if self.mode == "vlbi2" else QFormat(self.bits + 1)
 
     @property
     def level_per_unit(self) -> float:
-        """Level units per analog full-scale unit for the uniform quantiser."""
+        """Level units per analog full-scale unit: ``2^N`` for the uniform quantiser
+        (``level / 2^N`` is the analog value); ``16 * 2^2 = 64`` for ``vlbi2`` (the 2-bit
+        uniform converter's scale in the decoder's units of 1/16)."""
         return float(1 << self.bits) * (16.0 if self.mode == "vlbi2" else 1.0)
 
     def gain_for(self, rms_per_component: float) -> float:
-        """The AGC gain for an input of the given RMS per component."""
+        """The input AGC's gain: ``target_rms / rms_per_component``.
+
+        Parameters
+        ----------
+        rms_per_component : float
+            RMS of the analog input per component (I or Q), in input units, > 0.
+
+        Returns
+        -------
+        float
+            The factor ``g`` that the converter's input ``g x`` is multiplied by; it is set
+            once, before the scan, and held.
+        """
         return self.target_rms / rms_per_component
 
     def to_meta(self) -> dict:
+        """The ADC's part of ``rings:receiver.firmware``: bits, encoding, mode, AGC target
+        (full-scale units), code and level formats and the decoder table."""
         return {"bits": self.bits, "encoding": self.encoding, "mode": self.mode,
                 "agc_target_rms_fs": self.target_rms,
                 "code_format": f"{self.bits}-bit " + ("two's complement" if self.encoding ==
@@ -111,8 +148,31 @@ class AdcConfig:
 
 @cached_njit(inline="always")
 def quantise_one(v, half):
-    """Two's-complement code of one component ``v`` (already times the AGC gain) and 1 if
-    it was clipped."""
+    """The quantiser (specification): two's-complement code of one component and whether it
+    clipped.
+
+    Parameters
+    ----------
+    v : float
+        The analog component, already times the AGC gain (full scale ``[-1, 1)``).
+    half : int
+        ``2^(N-1)`` for an ``N``-bit converter.
+
+    Returns
+    -------
+    code : int
+        ``c = clip(floor(v * 2^(N-1)), -2^(N-1), 2^(N-1) - 1)``, the signed code (offset
+        binary adds ``2^(N-1)``).
+    clipped : int
+        1 when ``floor(v * 2^(N-1))`` lay outside that range (``v >= 1`` or ``v < -1``),
+        else 0.
+
+    Notes
+    -----
+    Mid-rise: floor (rounding toward minus infinity) of the float64 product, which is exact
+    (a power-of-two scale); code ``c`` stands for the centre of its interval,
+    ``(2c + 1) / 2^N``.  A numba kernel (``inline="always"``).
+    """
     q = math.floor(v * half)
     if q > half - 1:
         return half - 1, 1
@@ -123,6 +183,8 @@ def quantise_one(v, half):
 
 @cached_njit
 def _adc(x, gain, bits, offset, codes, clipped):
+    """Kernel of :meth:`Adc.codes`: :func:`quantise_one` per component, interleaved, clips
+    added to ``clipped[0]``."""
     half = 1 << (bits - 1)
     nclip = 0
     for n in range(x.size):
@@ -156,12 +218,31 @@ def _adc_levels(xf, gain, bits, table, uniform, levels, clipped):
 
 @cached_njit
 def _decode(codes, table, offset, half, out):
+    """Kernel of :meth:`Adc.decode`: ``out[i] = table[c + 2^(N-1)]`` for each code."""
     for i in range(codes.size):
         out[i] = table[codes[i] if offset else codes[i] + half]
 
 
 class Adc:
-    """Streaming ADC: float complex input -> integer codes (and decoded levels)."""
+    """Streaming ADC: float complex input -> integer codes (and decoded levels).
+
+    Parameters
+    ----------
+    config : AdcConfig
+        Converter and decoder.
+    gain : float
+        The input AGC's gain ``g`` (:meth:`AdcConfig.gain_for`), held for the scan.
+
+    Attributes
+    ----------
+    clipped : numpy.ndarray
+        int64, shape (1,): components clipped so far (reset 0); :meth:`codes` and calling
+        the ADC add to it, :meth:`decode` does not.
+
+    Notes
+    -----
+    No datapath state: blocks of any size give the same words.
+    """
 
     def __init__(self, config: AdcConfig, gain: float):
         self.config, self.gain = config, float(gain)
@@ -169,7 +250,20 @@ class Adc:
         self._table = config.level_table
 
     def codes(self, x: np.ndarray) -> np.ndarray:
-        """Interleaved I/Q codes (int64: two's complement value or offset-binary word)."""
+        """Interleaved I/Q codes (the specification path, :func:`quantise_one`).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            Complex analog samples before the gain, one per ADC sample.
+
+        Returns
+        -------
+        numpy.ndarray
+            int64, ``2 x.size`` words ``I, Q, I, ...``: the two's-complement value ``c``
+            (``N`` bits) or the offset-binary word ``c + 2^(N-1)`` in ``[0, 2^N - 1]``.
+            Clipped components are added to :attr:`clipped`.
+        """
         c = self.config
         out = np.empty(2 * x.size, dtype=np.int64)
         _adc(np.ascontiguousarray(x, dtype=np.complex128), self.gain, c.bits,
@@ -177,14 +271,33 @@ class Adc:
         return out
 
     def decode(self, codes: np.ndarray) -> np.ndarray:
-        """Interleaved I/Q levels (int64, format :attr:`AdcConfig.level_format`)."""
+        """The decoder: interleaved codes to levels.
+
+        Parameters
+        ----------
+        codes : numpy.ndarray
+            Integer codes in the configured encoding, as :meth:`codes` makes them (not
+            range-checked: an illegal code indexes outside the table).
+
+        Returns
+        -------
+        numpy.ndarray
+            int64 levels, same size, format :attr:`AdcConfig.level_format`:
+            :attr:`AdcConfig.level_table` at index ``c + 2^(N-1)`` (``2c + 1``, or the
+            ``vlbi2`` table).
+        """
         out = np.empty(codes.size, dtype=np.int64)
         _decode(codes, self._table, self.config.encoding == "offset",
                 1 << (self.config.bits - 1), out)
         return out
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """Levels straight from the analog input (codes not kept)."""
+        """Levels straight from the analog input (codes not kept): the production path.
+
+        Equal to ``decode(codes(x))`` bit for bit (tests/firmware_model/test_adc.py), with
+        the same clip count added to :attr:`clipped`; a fused kernel (``_adc_levels``).
+        Returns int64 interleaved levels, ``2 x.size`` of them.
+        """
         out = np.empty(2 * x.size, dtype=np.int64)
         xf = np.ascontiguousarray(x, dtype=np.complex128).view(np.float64)
         _adc_levels(xf, self.gain, self.config.bits, self._table,
@@ -193,7 +306,23 @@ class Adc:
 
 
 def reference_levels(x: np.ndarray, config: AdcConfig, gain: float) -> np.ndarray:
-    """Float model of the ADC + decoder (numpy), for tests: interleaved levels."""
+    """Numpy model of the ADC + decoder, for tests: interleaved levels.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Complex analog samples before the gain.
+    config : AdcConfig
+        Converter and decoder (the encoding plays no part).
+    gain : float
+        The input AGC's gain.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 levels ``I, Q, I, ...``, equal to ``Adc(config, gain)(x)``; clipping is not
+        counted.
+    """
     half = 1 << (config.bits - 1)
     v = np.stack([x.real, x.imag], axis=-1).ravel() * gain
     c = np.clip(np.floor(v * half), -half, half - 1).astype(np.int64)
@@ -208,11 +337,33 @@ def _thresholds_and_levels(config: AdcConfig, sigma_fs: float):
 
 
 def bussgang(config: AdcConfig, sigma_fs: float | None = None) -> tuple[float, float, float]:
-    """Gaussian-input statistics of the quantiser, per component, input sigma 1:
-    ``(alpha, var_q, efficiency)`` with ``alpha = E[x q]`` (the Bussgang gain), ``var_q =
-    E[q^2]`` and ``efficiency = alpha^2 / var_q`` (the correlation efficiency of two such
-    quantisers for weak signals; 2/pi for 1 bit).  ``sigma_fs`` is the input sigma in
-    full-scale units (default: the AGC target)."""
+    """Gaussian-input statistics of the quantiser, per component, input sigma 1.
+
+    Parameters
+    ----------
+    config : AdcConfig
+        Converter and decoder.
+    sigma_fs : float, optional
+        Input sigma in full-scale units (default: the AGC target :attr:`~AdcConfig.target_rms`).
+
+    Returns
+    -------
+    alpha : float
+        ``E[x q]``, the Bussgang gain, in level units per sigma.
+    var_q : float
+        ``E[q^2]``, in level units squared.
+    efficiency : float
+        ``alpha^2 / var_q``: the correlation efficiency of two such quantisers for weak
+        signals (2/pi for 1 bit; 0.8825 for ``vlbi2`` at its AGC target).
+
+    Notes
+    -----
+    Exact Gaussian integrals (no sampling): the code boundaries ``k / 2^(N-1)`` FS
+    (``k = -2^(N-1)+1 .. 2^(N-1)-1``) in units of sigma, the outer codes extending to
+    +/-infinity (so clipping is included), ``q`` the decoded level of each code;
+    ``alpha = sum_c q_c (phi(t_c) - phi(t_(c+1)))``, ``var_q = sum_c q_c^2 P(c)``
+    (Thompson, Moran & Swenson 2017, sec. 8.3).
+    """
     sigma_fs = config.target_rms if sigma_fs is None else sigma_fs
     t, lev = _thresholds_and_levels(config, sigma_fs)
     bounds = np.concatenate([[-np.inf], t, [np.inf]])
@@ -226,6 +377,18 @@ def bussgang(config: AdcConfig, sigma_fs: float | None = None) -> tuple[float, f
 
 
 def efficiency(config: AdcConfig, sigma_fs: float | None = None) -> float:
-    """Correlation efficiency ``eta`` of the quantiser for a Gaussian input (see
-    :func:`bussgang`)."""
+    """Correlation efficiency ``eta`` of the quantiser for a Gaussian input.
+
+    Parameters
+    ----------
+    config : AdcConfig
+        Converter and decoder.
+    sigma_fs : float, optional
+        Input sigma in full-scale units (default: the AGC target).
+
+    Returns
+    -------
+    float
+        ``alpha^2 / var_q`` of :func:`bussgang`, in (0, 1].
+    """
     return bussgang(config, sigma_fs)[2]

@@ -17,6 +17,39 @@ POLICIES = ("drop-newest", "drop-oldest")
 
 
 class OnboardBuffer:
+    """The onboard FIFO between the framer and the downlink.
+
+    Parameters
+    ----------
+    capacity_bytes : int
+        Buffer size.
+    downlink_bytes_per_s : float
+        Drain rate, bytes per second of station time; ``math.inf``: the downlink keeps up
+        always (the emulator passes it for ``downlink_bps = 0``).
+    policy : {"drop-newest", "drop-oldest"}
+        What a full buffer discards.
+
+    Attributes
+    ----------
+    occupancy : int
+        Bytes waiting, the head frame's already-sent part included (reset 0).
+    sent_into_head : float
+        Bytes of the head frame already sent (reset 0).
+    counters : dict
+        ``frames_in``, ``frames_out``, ``frames_dropped``, ``bytes_dropped``,
+        ``max_occupancy_bytes`` (reset 0).
+
+    Raises
+    ------
+    ValueError
+        An unknown policy.
+
+    Notes
+    -----
+    Frames go out whole and in order; the link drains continuously between arrivals, a
+    frame leaving when its last byte is sent.
+    """
+
     def __init__(self, capacity_bytes: int, downlink_bytes_per_s: float, policy: str):
         if policy not in POLICIES:
             raise ValueError(f"buffer policy {policy!r}; accepted: {', '.join(POLICIES)}")
@@ -31,6 +64,7 @@ class OnboardBuffer:
                          "bytes_dropped": 0, "max_occupancy_bytes": 0}
 
     def _run_until(self, t: float) -> list:
+        """Let the downlink send up to time ``t``; returns the frames' items it completed."""
         out = []
         if self.t == -math.inf or math.isinf(self.rate):
             budget = math.inf
@@ -53,7 +87,33 @@ class OnboardBuffer:
         return out
 
     def push(self, size: int, item, t_s: float) -> list:
-        """Offer a frame at time ``t_s``; returns the items the downlink delivered."""
+        """Offer a frame at time ``t_s``; return what the downlink delivered meanwhile.
+
+        Parameters
+        ----------
+        size : int
+            The frame's length in bytes.
+        item : object
+            What :meth:`push` and :meth:`flush` hand back when the frame is delivered.
+        t_s : float
+            Arrival time, station seconds; calls come in time order (an earlier time than
+            the last lets the downlink send nothing).
+
+        Returns
+        -------
+        list
+            Items of the frames completed by the downlink up to ``t_s``, in order (with an
+            infinite rate, the arriving frame included).
+
+        Notes
+        -----
+        The downlink first runs until ``t_s``.  A frame larger than the capacity is dropped.
+        Otherwise, while it does not fit: ``drop-oldest`` discards the oldest waiting frame
+        that is not being sent (the head is protected once part of it has been sent), and
+        when none is left to discard drops the arriving frame as well; ``drop-newest``
+        drops the arriving frame.  Every drop counts in ``frames_dropped`` and
+        ``bytes_dropped``.
+        """
         out = self._run_until(t_s)
         self.counters["frames_in"] += 1
         if size > self.capacity:  # can never fit: dropping waiting frames would not help
@@ -78,11 +138,13 @@ class OnboardBuffer:
         return out
 
     def _drop(self, size: int) -> None:
+        """Count one dropped frame of ``size`` bytes."""
         self.counters["frames_dropped"] += 1
         self.counters["bytes_dropped"] += size
 
     def flush(self) -> list:
-        """Run the downlink until the buffer is empty (after the scan)."""
+        """Run the downlink until the buffer is empty (after the scan); returns the items of
+        every waiting frame, in order, whatever the rate (the clock is not advanced)."""
         out = []
         while self.q:
             size, item = self.q.popleft()

@@ -30,7 +30,22 @@ from firmware_model.params import check, param
 
 @dataclass(frozen=True)
 class CicConfig:
-    """The CIC decimator (parameters declared with :func:`~firmware_model.params.param`)."""
+    """The CIC decimator (parameters declared with :func:`~firmware_model.params.param`).
+
+    Parameters
+    ----------
+    order : int, default 4
+        Number of integrator and comb stages ``N``, 1 to 8.
+    ratio : int, default 64
+        Decimation ``R``, 1 to 65536.
+    delay : int, default 1
+        Differential delay ``M``, 1 or 2.
+
+    Raises
+    ------
+    ValueError
+        One line naming an illegal parameter (:func:`~firmware_model.params.check`).
+    """
 
     STAGE: ClassVar[str] = "cic"
 
@@ -45,25 +60,45 @@ class CicConfig:
 
     @property
     def growth_bits(self) -> int:
+        """Hogenauer's bit growth ``G = ceil(N log2(R M))``, computed exactly as
+        ``ceil_log2((R M)^N)``; also the output shift."""
         return ceil_log2((self.ratio * self.delay) ** self.order)
 
     @property
     def gain(self) -> float:
+        """DC gain after the output shift, ``(R M)^N / 2^G``, in (1/2, 1] (1 when ``R M``
+        is a power of two)."""
         return (self.ratio * self.delay) ** self.order / 2.0 ** self.growth_bits
 
     @property
     def group_delay_samples(self) -> float:
+        """Group delay ``N (R M - 1) / 2`` in input samples (a half-integer when
+        ``N (R M - 1)`` is odd)."""
         return self.order * (self.ratio * self.delay - 1) / 2.0
 
     @property
     def span_samples(self) -> int:
+        """Length of the impulse response, ``N (R M - 1) + 1`` input samples."""
         return self.order * (self.ratio * self.delay - 1) + 1
 
     def register_bits(self, in_bits: int) -> int:
+        """Register width ``B = B_in + G`` of the integrators and combs for ``B_in``-bit
+        input words (``in_bits``)."""
         return in_bits + self.growth_bits
 
     def response(self, f_cycles_per_input: np.ndarray) -> np.ndarray:
-        """Closed-form |H(f)| / H(0) (unit DC gain)."""
+        """Closed-form magnitude response normalised to unit DC gain.
+
+        Parameters
+        ----------
+        f_cycles_per_input : array_like of float
+            Frequencies in cycles per input (ADC-rate) sample.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``|sin(pi R M f) / (R M sin(pi f))|^N``; the limit 1 at ``f = 0``.
+        """
         f = np.asarray(f_cycles_per_input, dtype=float)
         rm = self.ratio * self.delay
         num, den = np.sin(np.pi * rm * f), rm * np.sin(np.pi * f)
@@ -80,6 +115,9 @@ class CicConfig:
         return h
 
     def to_meta(self, in_bits: int) -> dict:
+        """The CIC's part of ``rings:receiver.firmware`` for ``B_in = in_bits``: order,
+        ratio, delay, ``register_bits``, ``output_shift`` (= ``G``), gain, decimation phase,
+        rounding and overflow behaviour."""
         return {"order": self.order, "ratio": self.ratio, "delay": self.delay,
                 "register_bits": self.register_bits(in_bits), "output_shift": self.growth_bits,
                 "gain": self.gain, "decimation_phase": "output after input j*R + R - 1",
@@ -88,7 +126,24 @@ class CicConfig:
 
 @cached_njit(inline="always")
 def integrate(integ, c, v, B):
-    """Push one input component through the ``N`` wrapping integrators."""
+    """Push one input component through the ``N`` wrapping integrators (specification).
+
+    Parameters
+    ----------
+    integ : numpy.ndarray
+        int64 integrator state, shape ``(N, 2)`` (stage, component), updated in place.
+    c : int
+        Component, 0 = I, 1 = Q.
+    v : int64
+        Input word (``B_in`` bits).
+    B : int
+        Register width.
+
+    Notes
+    -----
+    In cascade within one sample: ``I_1 = WRAP(I_1 + v, B)``, ``I_k = WRAP(I_k + I_(k-1),
+    B)`` with the *new* ``I_(k-1)``.  A numba kernel (``inline="always"``).
+    """
     for k in range(integ.shape[0]):
         v = wrap(integ[k, c] + v, B)
         integ[k, c] = v
@@ -96,9 +151,39 @@ def integrate(integ, c, v, B):
 
 @cached_njit(inline="always")
 def comb(v, combs, ptr, c, B, shift, full):
-    """The decimated output of component ``c`` from the last integrator's value ``v`` (any
-    int64 congruent to it modulo ``2^B``): ``N`` combs, then the output shift and
-    saturation; returns ``(value, clipped)``."""
+    """The decimated output of one component: ``N`` combs, output shift and saturation.
+
+    Parameters
+    ----------
+    v : int64
+        The last integrator's value, or any int64 congruent to it modulo ``2^B`` (the
+        fused path passes its modulo-2^64 sum).
+    combs : numpy.ndarray
+        int64 comb delay lines, shape ``(N, M, 2)``, updated in place.
+    ptr : int
+        The delay lines' shared slot (``0 .. M-1``; the caller advances it per output).
+    c : int
+        Component, 0 = I, 1 = Q.
+    B : int
+        Register width.
+    shift : int
+        Output shift ``G``.
+    full : int
+        ``2^(B_in-1) - 1``.
+
+    Returns
+    -------
+    value : int64
+        ``SAT(RHAZ(y, G), B_in)``: the output word, ``B_in`` bits, same format as the input.
+    clipped : int
+        1 if it saturated.
+
+    Notes
+    -----
+    ``v = WRAP(v, B)``, then per stage ``k``: ``y = WRAP(v - z_k[j - M], B)`` where
+    ``z_k[j - M]`` is the stage's input ``M`` outputs ago (the slot ``ptr``, which then takes
+    the stage's present input).  A numba kernel (``inline="always"``).
+    """
     v = wrap(v, B)
     for k in range(combs.shape[0]):
         old = combs[k, ptr, c]
@@ -109,12 +194,28 @@ def comb(v, combs, ptr, c, B, shift, full):
 
 @cached_njit(inline="always")
 def comb_out(integ, combs, ptr, c, B, shift, full):
-    """:func:`comb` of the last integrator of component ``c``."""
+    """:func:`comb` of the last integrator of component ``c``.
+
+    Parameters
+    ----------
+    integ : numpy.ndarray
+        int64 integrator state ``(N, 2)``; its last stage, ``integ[N-1, c]``, is the comb's
+        input ``v``.
+    combs, ptr, c, B, shift, full
+        As for :func:`comb`.
+
+    Returns
+    -------
+    value, clipped
+        As for :func:`comb`.
+    """
     return comb(integ[integ.shape[0] - 1, c], combs, ptr, c, B, shift, full)
 
 
 @cached_njit
 def _cic(x, integ, combs, cptr, phase, R, M, B, shift, full, out, sat):
+    """Kernel of :class:`Cic`: :func:`integrate` every sample, :func:`comb_out` every
+    ``R``-th; returns the number of outputs written."""
     m = 0
     for n in range(x.size // 2):
         integrate(integ, 0, x[2 * n], B)
@@ -132,7 +233,35 @@ def _cic(x, integ, combs, cptr, phase, R, M, B, shift, full, out, sat):
 
 
 class Cic:
-    """Streaming CIC decimator; state carries across blocks of any size."""
+    """Streaming CIC decimator; state carries across blocks of any size.
+
+    Parameters
+    ----------
+    config : CicConfig
+        ``N``, ``R``, ``M``.
+    in_bits : int
+        Input width ``B_in`` (the mixer's ``a + A + 1``).
+
+    Attributes
+    ----------
+    B : int
+        Register width ``B_in + G``.
+    integ, combs, cptr, phase : numpy.ndarray
+        int64 state: integrators ``(N, 2)``, comb delay lines ``(N, M, 2)``, comb pointer,
+        decimation phase counter; all 0 at reset.
+    saturated : numpy.ndarray
+        int64, shape (1,): output components clipped so far (warm-up outputs included).
+
+    Raises
+    ------
+    ValueError
+        ``B > 62``.
+
+    Notes
+    -----
+    Hogenauer (1981): integrators at the input rate, decimation, combs at the output rate,
+    every register wrapping to ``B`` bits; output ``j`` after input ``n = j R + R - 1``.
+    """
 
     def __init__(self, config: CicConfig, in_bits: int):
         self.config, self.in_bits = config, in_bits
@@ -149,6 +278,9 @@ class Cic:
         self.full = (1 << (in_bits - 1)) - 1
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Filter and decimate the next block: int64 interleaved ``B_in``-bit words in, the
+        int64 interleaved outputs completed in this block out (``B_in`` bits, formats
+        unchanged; possibly none)."""
         c = self.config
         out = np.empty(2 * ((x.size // 2 + c.ratio) // c.ratio), dtype=np.int64)
         m = _cic(x, self.integ, self.combs, self.cptr, self.phase, c.ratio, c.delay, self.B,

@@ -46,8 +46,26 @@ def parameter_table() -> str:
 
 
 def replace_region(text: str, table: str) -> str:
-    """``text`` with the lines between :data:`BEGIN` and :data:`END` replaced by
-    ``table``; raises ValueError when the markers are missing or out of order."""
+    """``text`` with the lines between :data:`BEGIN` and :data:`END` replaced by ``table``.
+
+    Parameters
+    ----------
+    text : str
+        The README's text.
+    table : str
+        The new region (:func:`parameter_table`), ending with a newline.
+
+    Returns
+    -------
+    str
+        ``text`` through the :data:`BEGIN` marker, a newline, ``table``, then :data:`END`
+        and the rest; applying it twice gives the same text.
+
+    Raises
+    ------
+    ValueError
+        When the markers are missing or out of order.
+    """
     try:
         a = text.index(BEGIN) + len(BEGIN)
         b = text.index(END, a)

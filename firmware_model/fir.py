@@ -35,7 +35,26 @@ from firmware_model.params import check, param
 @dataclass(frozen=True)
 class FirConfig:
     """The compensation FIR and its design (parameters declared with
-    :func:`~firmware_model.params.param`)."""
+    :func:`~firmware_model.params.param`).
+
+    Parameters
+    ----------
+    taps : int, default 63
+        Length ``L``, odd, 3 to 1023.
+    decimation : int, default 2
+        Decimation ``D_f``, 1 to 16.
+    coef_bits : int, default 16
+        Coefficient width ``C``, 8 to 24 (words ``Q1.(C-1)``).
+    pass_fraction : float, default 0.8
+        Passband edge as a fraction of the output Nyquist frequency, 0.05 to 0.95.
+    stop_weight : float, default 100
+        Least-squares weight of the stopband relative to the passband, > 0 (design only).
+
+    Raises
+    ------
+    ValueError
+        One line naming an illegal parameter (:func:`~firmware_model.params.check`).
+    """
 
     STAGE: ClassVar[str] = "fir"
 
@@ -56,11 +75,38 @@ class FirConfig:
 
     @property
     def coef_format(self) -> QFormat:
+        """Format of the integer coefficients, ``Q1.(C-1)``."""
         return QFormat(1, self.coef_bits - 1)
 
 
 def design(config: FirConfig, cic: CicConfig) -> tuple[np.ndarray, np.ndarray]:
-    """``(float taps, integer taps)``: the least-squares design and its Q1.(C-1) rounding."""
+    """Design the coefficients: the least-squares filter and its ``Q1.(C-1)`` integers.
+
+    Parameters
+    ----------
+    config : FirConfig
+        Length, decimation, coefficient width and design parameters.
+    cic : CicConfig
+        The CIC in front, whose droop the passband inverts.
+
+    Returns
+    -------
+    h : numpy.ndarray
+        float64 taps, normalised to unit sum.
+    hq : numpy.ndarray
+        int64 taps, ``Q1.(C-1)``, summing to exactly ``2^(C-1)``.
+
+    Notes
+    -----
+    ``scipy.signal.firls`` with ``L`` taps at the CIC output rate (odd length: linear
+    phase); in cycles per CIC output sample, passband ``[0, fp]``, ``fp = pass_fraction /
+    (2 D_f)``, cut into 32 sub-bands with desired response ``1 / |H_cic|`` at their edges
+    (:meth:`CicConfig.response` at ``f / R``; linear in between), weight 1; for ``D_f > 1``
+    a stopband ``[1 / D_f - fp, 1/2]`` with desired 0 and weight ``stop_weight``.  Then
+    ``h / sum(h)``, each tap rounded half away from zero to ``Q1.(C-1)``
+    (``sign(h) floor(|h| 2^(C-1) + 1/2)``), and the centre tap adjusted by the difference so
+    that the integers sum to ``2^(C-1)``: unit DC gain, bit-exact.
+    """
     d = config.decimation
     fp = config.pass_fraction * 0.5 / d  # in cycles per CIC output sample
     fst = 1.0 / d - fp
@@ -84,7 +130,21 @@ def design(config: FirConfig, cic: CicConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def response(taps: np.ndarray, f_cycles: np.ndarray) -> np.ndarray:
-    """Complex frequency response of ``taps`` (normalised to the DC sum) at ``f_cycles``."""
+    """Complex frequency response of ``taps``, normalised to the DC sum.
+
+    Parameters
+    ----------
+    taps : numpy.ndarray
+        Float or integer taps.
+    f_cycles : array_like of float
+        Frequencies in cycles per sample of the filter's input.
+
+    Returns
+    -------
+    numpy.ndarray
+        complex ``sum_l taps[l] exp(-2 pi j f l) / sum(taps)`` (``scipy.signal.freqz``), the
+        linear phase of the delay ``(L - 1) / 2`` included.
+    """
     w, h = signal.freqz(taps, worN=2 * np.pi * np.asarray(f_cycles, dtype=float))
     return h / np.sum(taps)
 
@@ -122,7 +182,31 @@ def _fir(x, ring, ptr, h, D, phase, shift, full, out, sat):
 
 
 class Fir:
-    """Streaming FIR decimator (history of ``L - 1`` samples carried across blocks)."""
+    """Streaming FIR decimator (history of ``L - 1`` samples carried across blocks).
+
+    Parameters
+    ----------
+    config : FirConfig
+        Decimation ``D_f`` and coefficient width ``C`` (the length comes from ``taps_int``).
+    taps_int : numpy.ndarray
+        The integer coefficients ``h[0 .. L-1]``, ``Q1.(C-1)`` (:func:`design`).
+    in_bits : int
+        Input width ``B_in`` (the CIC output's); the output has ``B_in + 1`` bits.
+
+    Attributes
+    ----------
+    ring, ptr, phase : numpy.ndarray
+        int64 state: delay line (the ``L - 1`` previous inputs, I and Q), its pointer and
+        the decimation phase counter; all 0 at reset.
+    saturated : numpy.ndarray
+        int64, shape (1,): output components clipped so far.
+
+    Notes
+    -----
+    Output ``k`` at input ``j_k = k D_f + D_f - 1``: ``acc = sum_l h[l] x[j_k - l]``, exact
+    in int64 (bound ``B_in + C + ceil(log2 L)`` bits), then ``SAT(RHAZ(acc, C - 1), B_in +
+    1)``; inputs before the first are 0.
+    """
 
     def __init__(self, config: FirConfig, taps_int: np.ndarray, in_bits: int):
         self.config = config
@@ -135,6 +219,9 @@ class Fir:
         self.full = (1 << (self.out_bits - 1)) - 1
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Filter and decimate the next block: int64 interleaved ``B_in``-bit words in, the
+        int64 interleaved ``B_in + 1``-bit outputs completed in this block out (same
+        fractional bits as the input; possibly none)."""
         d = self.config.decimation
         out = np.empty(2 * ((x.size // 2 + d) // d), dtype=np.int64)
         m = _fir(x, self.ring, self.ptr, self.h, d, self.phase, self.config.coef_bits - 1,

@@ -27,25 +27,43 @@ from firmware_model.jit import cached_njit
 
 @dataclass(frozen=True)
 class QFormat:
-    """A two's-complement fixed-point format ``Q<int_bits>.<frac_bits>``."""
+    """A two's-complement fixed-point format ``Q<int_bits>.<frac_bits>``.
+
+    Parameters
+    ----------
+    int_bits : int
+        Integer bits ``m``, the sign bit included.
+    frac_bits : int, default 0
+        Fractional bits ``n``; a word ``w`` stands for ``w / 2^n``.
+
+    Notes
+    -----
+    A descriptor only: the model carries every word as an int64 integer (the code, not the
+    scaled value), so the format names how to read it.  ``Q1.15`` spans
+    ``[-1, 1 - 2^-15]``; an integer word of ``b`` bits is ``Qb.0``.
+    """
 
     int_bits: int
     frac_bits: int = 0
 
     @property
     def bits(self) -> int:
+        """Word width ``m + n`` in bits."""
         return self.int_bits + self.frac_bits
 
     @property
     def name(self) -> str:
+        """The format in Q notation, e.g. ``"Q11.13"``."""
         return f"Q{self.int_bits}.{self.frac_bits}"
 
     @property
     def max_code(self) -> int:
-        """Largest code under symmetric saturation."""
+        """Largest code under symmetric saturation, ``2^(bits-1) - 1`` (its negative is the
+        smallest)."""
         return (1 << (self.bits - 1)) - 1
 
     def to_meta(self) -> dict:
+        """``{"q": name, "bits": bits, "frac_bits": n}`` for the recordings' metadata."""
         return {"q": self.name, "bits": self.bits, "frac_bits": self.frac_bits}
 
 
@@ -56,7 +74,28 @@ def ceil_log2(x: int) -> int:
 
 @cached_njit(inline="always")
 def rhaz(v, s):
-    """Round-half-away-from-zero right shift of an int64 by ``s >= 0`` bits."""
+    """Round-half-away-from-zero right shift of an int64 by ``s >= 0`` bits (RHAZ).
+
+    Parameters
+    ----------
+    v : int64
+        The word to shorten (any format ``Qm.n``).
+    s : int
+        Fractional bits to drop, ``s >= 0``.
+
+    Returns
+    -------
+    int64
+        ``v / 2^s`` rounded to the nearest integer, ties away from zero: the word in
+        ``Qm.(n-s)``.
+
+    Notes
+    -----
+    ``v >= 0``: ``(v + 2^(s-1)) >> s``; ``v < 0``: ``-((-v + 2^(s-1)) >> s)``; ``s = 0``:
+    ``v`` unchanged.  Exact for ``|v| + 2^(s-1) < 2^63`` (int64 wraps beyond).  The result
+    is not saturated (see :func:`saturate`).  A numba kernel (``inline="always"``), callable
+    from Python and from other kernels.
+    """
     if s == 0:
         return v
     half = 1 << (s - 1)
@@ -67,7 +106,24 @@ def rhaz(v, s):
 
 @cached_njit(inline="always")
 def saturate(v, full):
-    """Clip to ``[-full, full]``; returns ``(value, 1 if clipped else 0)``."""
+    """Symmetric saturation: clip to ``[-full, full]``, reporting whether it clipped.
+
+    Parameters
+    ----------
+    v : int64
+        The value.
+    full : int64
+        Largest magnitude kept, ``2^(b-1) - 1`` for a ``b``-bit result
+        (:attr:`QFormat.max_code`).
+
+    Returns
+    -------
+    value : int64
+        ``v`` clipped to ``[-full, full]`` (the most negative ``b``-bit code ``-2^(b-1)`` is
+        never produced).
+    clipped : int
+        1 if ``v`` lay outside the range, else 0 (the callers add it to their counters).
+    """
     if v > full:
         return full, 1
     if v < -full:
@@ -77,7 +133,22 @@ def saturate(v, full):
 
 @cached_njit(inline="always")
 def wrap(v, bits):
-    """Two's-complement wrap of an int64 to ``bits`` bits (1 <= bits <= 64)."""
+    """Two's-complement wrap of an int64 to ``bits`` bits (ordinary register overflow).
+
+    Parameters
+    ----------
+    v : int64
+        Any integer.
+    bits : int
+        Register width ``B``, ``1 <= B <= 64``.
+
+    Returns
+    -------
+    int64
+        The ``B``-bit two's-complement word congruent to ``v`` modulo ``2^B``, in
+        ``[-2^(B-1), 2^(B-1) - 1]``: the low ``B`` bits of ``v``, sign-extended.  ``B >= 64``
+        returns ``v`` (int64 already wraps modulo 2^64).
+    """
     if bits >= 64:
         return v
     m = (1 << bits) - 1

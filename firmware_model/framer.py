@@ -100,10 +100,35 @@ def unpack_header(buf: bytes) -> dict:
 
 @dataclass
 class Frame:
+    """One frame: its header fields and its payload.
+
+    Parameters
+    ----------
+    header : dict
+        Field name (of :data:`HEADER_FIELDS`) -> int; ``payload_bytes`` and ``crc32`` are
+        (re)computed by :meth:`to_bytes`.
+    payload : bytes
+        The ``2 F`` interleaved samples, little-endian (``<i2`` or ``i1``).
+    """
+
     header: dict
     payload: bytes
 
     def to_bytes(self) -> bytes:
+        """The frame as transmitted: header words 0-4, the CRC word, the payload.
+
+        Returns
+        -------
+        bytes
+            ``HEADER_BYTES + len(payload)`` bytes, with ``payload_bytes = len(payload)`` and
+            ``crc32`` = CRC-32 (zlib, ISO-HDLC) of header bytes 0-19 followed by the
+            payload.
+
+        Raises
+        ------
+        firmware_model.bitfields.BitFieldError
+            A header value that does not fit its field (e.g. ``seconds >= 2^31``).
+        """
         h = dict(self.header, crc32=0, payload_bytes=len(self.payload))
         head = pack_header(h)[: HEADER_BYTES - 4]
         crc = zlib.crc32(self.payload, zlib.crc32(head))
@@ -111,7 +136,24 @@ class Frame:
 
     @classmethod
     def parse(cls, buf: bytes) -> Frame:
-        """Parse and check one frame; corruption and truncation raise :class:`FrameError`."""
+        """Parse and check one frame (the ground's deframer).
+
+        Parameters
+        ----------
+        buf : bytes
+            Exactly one frame.
+
+        Returns
+        -------
+        Frame
+            Its header (every field) and payload.
+
+        Raises
+        ------
+        FrameError
+            Shorter than a header, a ``version`` other than :data:`VERSION`, a length other
+            than ``HEADER_BYTES + payload_bytes``, or a CRC-32 mismatch (corruption).
+        """
         h = unpack_header(buf)
         n = h["payload_bytes"]
         if h["version"] != VERSION:
@@ -127,7 +169,31 @@ class Frame:
 
 
 class Framer:
-    """Cuts one channel's sample stream into frames of ``frame_samples`` samples."""
+    """Cuts one channel's sample stream into frames of ``frame_samples`` samples.
+
+    Parameters
+    ----------
+    station, channel : int
+        Station and tone channel indices written in every header (8 bits each).
+    frame_samples : int
+        Samples per frame ``F``.
+    channel_rate_hz : float
+        Channel sample rate ``f_ch``; ``F`` must divide it.
+    bits : int
+        Bits per component of the payload, 8 or 16 (int8 when ``bits <= 8``, else int16).
+
+    Attributes
+    ----------
+    sequence : int
+        Frames produced so far (reset 0; the header carries it modulo 2^32).
+    first_index : int
+        Recorded-sample index of the next frame's first sample (reset 0).
+
+    Raises
+    ------
+    ValueError
+        ``frame_samples`` does not divide the channel rate.
+    """
 
     def __init__(self, station: int, channel: int, frame_samples: int, channel_rate_hz: float,
                  bits: int):
@@ -143,8 +209,22 @@ class Framer:
         self.first_index = 0  # global sample index of the next frame's first sample
 
     def push(self, interleaved: np.ndarray) -> list[tuple[int, Frame]]:
-        """Append samples; returns ``(global index of first sample, frame)`` for each
-        complete frame."""
+        """Append samples; return the frames they complete.
+
+        Parameters
+        ----------
+        interleaved : numpy.ndarray
+            The channel's next recorded samples, interleaved ``I, Q`` integers (cast to the
+            payload's int8 / int16).
+
+        Returns
+        -------
+        list of (int, Frame)
+            For each completed frame, the recorded-sample index ``g`` of its first sample and
+            the frame: ``seconds = g // f_ch``, ``frame_number = (g // F) mod (f_ch / F)``,
+            ``sequence`` modulo 2^32, ``invalid = 0`` (the caller may set it).  Samples of an
+            incomplete frame wait for the next call.
+        """
         dt = "<i2" if self.bits > 8 else "i1"
         buf = np.concatenate([self._pending, interleaved.astype(dt)])
         out = []

@@ -83,6 +83,7 @@ def _parse(path: Path, mtime_ns: int, size: int) -> tuple[bytes, tuple]:
 
 
 def _parsed(path: Path):
+    """:func:`_parse` of ``path`` keyed on its current modification time and size."""
     st = path.stat()
     return _parse(path, st.st_mtime_ns, st.st_size)
 
@@ -100,7 +101,24 @@ def dependency_files(path: str | os.PathLike, module: str,
                      packages: Iterable[str]) -> dict[Path, bytes]:
     """Every project file the module ``module`` (source ``path``) depends on, itself
     included, mapped to its content hash: the transitive closure of its imports restricted
-    to the top-level ``packages``."""
+    to the top-level ``packages``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The module's source file.
+    module : str
+        Its dotted name (to resolve relative imports).
+    packages : iterable of str
+        The project's top-level packages; imports outside them are not followed.
+
+    Returns
+    -------
+    dict
+        Resolved :class:`~pathlib.Path` -> SHA-256 digest (bytes) of its content, for the
+        module, every project module it imports (``import``, ``from ... import``, local
+        imports included, found statically) and their packages' ``__init__.py`` files.
+    """
     packages = frozenset(packages)
     seen: dict[Path, bytes] = {}
     stack = [(Path(path).resolve(), module)]
@@ -160,6 +178,7 @@ def _dependency_digest(path: str, module: str, packages: frozenset[str]) -> str:
 
 
 def _stat(p: Path) -> tuple[int, int] | None:
+    """``(mtime_ns, size)`` of ``p``, or None when it cannot be read."""
     try:
         st = p.stat()
     except OSError:
@@ -176,15 +195,19 @@ class _DependencyStampLocator(_CacheLocator):
         self._deps = _dependency_digest(inspect.getfile(py_func), py_func.__module__, packages)
 
     def ensure_cache_path(self):
+        """numba's: the inner locator's."""
         self._inner.ensure_cache_path()
 
     def get_cache_path(self):
+        """numba's: the inner locator's cache directory."""
         return self._inner.get_cache_path()
 
     def get_source_stamp(self):
+        """The inner locator's stamp together with the digest of the dependencies."""
         return ("dependencies", self._inner.get_source_stamp(), self._deps)
 
     def get_disambiguator(self):
+        """numba's: the inner locator's (cache file names unchanged)."""
         return self._inner.get_disambiguator()
 
 
@@ -193,22 +216,43 @@ def cached_njit_for(packages: Iterable[str]) -> Callable:
     sources of the project (top-level ``packages``) modules each kernel depends on.
 
     Use it as ``@cached_njit`` or ``@cached_njit(inline="always", fastmath=...)``;
-    ``cache`` is not an option (it is always on)."""
+    ``cache`` is not an option (it is always on).
+
+    Parameters
+    ----------
+    packages : iterable of str
+        The project's top-level packages whose modules the stamp follows.
+
+    Returns
+    -------
+    callable
+        The decorator: ``decorator(func)`` or ``decorator(**options)``, options as
+        ``numba.njit``'s; ``cache=`` raises ``TypeError``.
+    """
     packages = frozenset(packages)
 
     class _Impl(CompileResultCacheImpl):
+        """numba's compile-result cache, located by :class:`_DependencyStampLocator`."""
+
         def __init__(self, py_func):
+            """numba's cache implementation with the dependency-stamped locator."""
             super().__init__(py_func)
             self._locator = _DependencyStampLocator(self._locator, py_func, packages)
 
     class _Cache(FunctionCache):
+        """numba's function cache with :class:`_Impl`."""
+
         _impl_class = _Impl
 
     def decorator(func=None, **options):
+        """``@decorator`` or ``@decorator(**options)``: ``numba.njit(**options)`` with the
+        dependency-stamped cache; ``cache`` in ``options`` raises ``TypeError``."""
         if "cache" in options:
             raise TypeError("cache is always on here: drop the cache option")
 
         def wrap(f):
+            """``numba.njit`` of ``f`` (compiled lazily) with the dependency-stamped cache
+            (when numba's JIT is disabled, whatever ``njit`` returns, uncached)."""
             disp = numba.njit(**options)(f)
             if isinstance(disp, Dispatcher):  # not under NUMBA_DISABLE_JIT
                 disp._cache = _Cache(disp.py_func)  # what enable_caching() does, our class

@@ -11,7 +11,8 @@ samples); within interval ``i`` the FTW is stepped every ``update_samples`` samp
     FTW = F0[i] + u * F1[i],     u = floor((n - S[i]) / update_samples),   S[i] = i * interval
 
 (a frequency and a frequency rate, i.e. a phase quadratic in time).  ``F0`` and ``F1`` are
-signed integers (two's complement, wrapped to ``W`` bits).  The accumulator is never reset:
+signed integers (int64 in the model, not wrapped; only their values modulo 2^W matter, so
+``W``-bit two's-complement registers hold them exactly).  The accumulator is never reset:
 ``A[i+1] = acc[S[i+1]]``, so the phase is continuous.  Closed form inside an interval, used
 by the ground to remove the very phase that was applied (``r = n - S[i] - u U``)::
 
@@ -25,6 +26,9 @@ oscillator is ``lo = cos - j sin = exp(-2 pi j phase)``.  Spurious-free dynamic 
 phase-truncated DDS: SFDR = 6.02 P - 3.92 dB (Nicholas & Samueli 1987, Proc. 41st Annual
 Frequency Control Symposium, 495), when ``A`` is large enough that amplitude rounding
 (SQNR ~ 6.02 A + 1.76 dB) lies below it.
+
+Size: the NCO's specification (accumulator, FTW schedule, table) and the ground's closed form
+of the same phase belong together, each with its exact arithmetic in its docstring.
 """
 
 from __future__ import annotations
@@ -42,7 +46,25 @@ from firmware_model.params import check, param
 
 @dataclass(frozen=True)
 class NcoConfig:
-    """The NCO (parameters declared with :func:`~firmware_model.params.param`)."""
+    """The NCO (parameters declared with :func:`~firmware_model.params.param`).
+
+    Parameters
+    ----------
+    acc_bits : int, default 48
+        Phase accumulator width ``W`` (unsigned), 16 to 62.
+    lut_addr_bits : int, default 12
+        Table address bits ``P`` (``2^P`` entries), 2 to 20, at most ``W``.
+    lut_amp_bits : int, default 14
+        Table amplitude bits ``A`` (words ``Q1.(A-1)``), 2 to 18.
+    update_samples : int, default 256
+        ADC samples ``U`` between FTW updates, 1 to 2^24.
+
+    Raises
+    ------
+    ValueError
+        One line naming an illegal parameter (:func:`~firmware_model.params.check`), or
+        ``lut_addr_bits > acc_bits``.
+    """
 
     STAGE: ClassVar[str] = "nco"
 
@@ -63,28 +85,54 @@ class NcoConfig:
 
     @property
     def amp_format(self) -> QFormat:
+        """Format of the table words, ``Q1.(A-1)``."""
         return QFormat(1, self.lut_amp_bits - 1)
 
     @property
     def peak(self) -> int:
+        """Table peak ``2^(A-1) - 1`` (the most negative word is never used)."""
         return (1 << (self.lut_amp_bits - 1)) - 1
 
     @property
     def sfdr_theory_db(self) -> float:
+        """Worst-case SFDR of the phase truncation, ``6.02 P - 3.92`` dB (Nicholas &
+        Samueli 1987)."""
         return 6.02 * self.lut_addr_bits - 3.92
 
     def to_meta(self) -> dict:
+        """The NCO's widths, table format, ``update_samples`` and the LO convention, as
+        ``rings:nco`` and the recordings carry them."""
         return {"acc_bits": self.acc_bits, "lut_addr_bits": self.lut_addr_bits,
                 "lut_amp_bits": self.lut_amp_bits, "lut_format": self.amp_format.name,
                 "update_samples": self.update_samples, "lo": "cos - j sin (exp(-2 pi j phase))"}
 
 
 def _rhaz_float(v: np.ndarray) -> np.ndarray:
+    """``sign(v) floor(|v| + 1/2)``: round half away from zero of floats (the table's)."""
     return np.sign(v) * np.floor(np.abs(v) + 0.5)
 
 
 def lut(config: NcoConfig) -> tuple[np.ndarray, np.ndarray]:
-    """``(cos, sin)`` tables, int64, ``2^P`` entries, built from a quarter wave."""
+    """The NCO's look-up tables, built from a quarter wave.
+
+    Parameters
+    ----------
+    config : NcoConfig
+        ``P`` and ``A``.
+
+    Returns
+    -------
+    cos, sin : numpy.ndarray
+        int64, ``2^P`` entries each, ``Q1.(A-1)`` words of magnitude at most
+        :attr:`~NcoConfig.peak`; entry ``k`` is the LO at phase ``k / 2^P`` cycles.
+
+    Notes
+    -----
+    ``q[k] = RHAZ(peak sin(2 pi k / 2^P))`` in float64 for ``k = 0 .. 2^P/4``, with
+    ``q[2^P/4] = peak`` forced; ``sin`` is ``q`` mirrored and negated over the four quarters
+    and ``cos[k] = sin[(k + 2^P/4) mod 2^P]``, so the tables are exactly quarter-wave
+    symmetric and a quarter-wave ROM reproduces them (tests/firmware_model/test_nco.py).
+    """
     size = 1 << config.lut_addr_bits
     q = size // 4
     k = np.arange(q + 1)
@@ -102,7 +150,35 @@ def lut(config: NcoConfig) -> tuple[np.ndarray, np.ndarray]:
 @dataclass
 class NcoSchedule:
     """The logged FTW schedule: per interval ``F0``, ``F1`` (signed ints) and the
-    accumulator ``A`` at its start (what ``rings:nco`` carries)."""
+    accumulator ``A`` at its start (what ``rings:nco`` carries).
+
+    Parameters
+    ----------
+    config : NcoConfig
+        Widths and ``U``.
+    interval_samples : int
+        ADC samples ``L_s`` per interval: interval ``i`` covers ``[i L_s, (i+1) L_s)``.
+    f0, f1 : array_like of int
+        Per interval, the FTW of its first update period and the FTW step per update, in
+        units of ``f_adc / 2^W`` (signed; used modulo 2^W).
+    acc0 : int
+        Accumulator at ADC sample 0 (taken modulo 2^W).
+
+    Attributes
+    ----------
+    a : numpy.ndarray
+        int64, the accumulator ``A[i] = acc[i L_s]`` at each interval start, in
+        ``[0, 2^W)``, stepped from ``acc0`` through the earlier intervals.
+
+    Raises
+    ------
+    ValueError
+        ``interval_samples`` not a positive multiple of ``update_samples``.
+
+    Notes
+    -----
+    Past the last interval the FTW keeps stepping by the last ``F1``.
+    """
 
     config: NcoConfig
     interval_samples: int
@@ -125,9 +201,42 @@ class NcoSchedule:
     def from_frequency(cls, config: NcoConfig, freq_hz, adc_rate_hz: float,
                        interval_samples: int, n_intervals: int, phase0_cycles: float
                        ) -> NcoSchedule:
-        """Quantise a frequency law ``freq_hz(n)`` (Hz at ADC sample index ``n``, vectorised)
-        into the schedule: ``F0`` is the FTW of the interval's first update period (taken at
-        its centre) and ``F1`` the step that matches the frequency at the last one."""
+        """Quantise a frequency law into a schedule (the ground's predicts).
+
+        Parameters
+        ----------
+        config : NcoConfig
+            Widths and ``U``.
+        freq_hz : callable
+            ``freq_hz(n)``: the frequency to follow, Hz, at (float) ADC sample positions
+            ``n``; called with arrays.
+        adc_rate_hz : float
+            ``f_adc``.
+        interval_samples : int
+            ``L_s``, a multiple of ``update_samples``.
+        n_intervals : int
+            Number of intervals.
+        phase0_cycles : float
+            Phase at ADC sample 0, cycles (only its fraction is used).
+
+        Returns
+        -------
+        NcoSchedule
+
+        Raises
+        ------
+        ValueError
+            ``interval_samples`` not a positive multiple of ``update_samples``.
+
+        Notes
+        -----
+        With ``s = i L_s``, ``nu = L_s / U`` and ``scale = 2^W / f_adc``: ``F0[i] =
+        round(freq_hz(s + U/2) scale)`` (the centre of the first update period) and ``F1[i]
+        = round((freq_hz(s + (nu - 1/2) U) - freq_hz(s + U/2)) scale / max(nu - 1, 1))``
+        (the unrounded frequencies at the first and last update periods), both rounded
+        half to even (``numpy.round``); ``acc0 = round(frac(phase0_cycles) 2^W) mod 2^W``
+        (Python ``round``, half to even).
+        """
         U = config.update_samples
         if interval_samples % U:
             raise ValueError(f"interval of {interval_samples} samples is not a multiple of "
@@ -145,18 +254,57 @@ class NcoSchedule:
                    acc0)
 
     def to_meta(self) -> dict:
+        """``rings:nco``: :meth:`NcoConfig.to_meta` plus ``interval_samples``, ``acc0``,
+        ``f0_ftw`` and ``f1_ftw`` (lists of ints)."""
         return {**self.config.to_meta(), "interval_samples": self.interval_samples,
                 "acc0": int(self.acc0), "f0_ftw": self.f0.tolist(), "f1_ftw": self.f1.tolist()}
 
     @classmethod
     def from_meta(cls, d: dict) -> NcoSchedule:
+        """The schedule from its :meth:`to_meta` dict (``rings:nco``).
+
+        Parameters
+        ----------
+        d : dict
+            ``acc_bits``, ``lut_addr_bits``, ``lut_amp_bits``, ``update_samples``,
+            ``interval_samples``, ``acc0``, ``f0_ftw``, ``f1_ftw``; other keys are ignored.
+
+        Returns
+        -------
+        NcoSchedule
+
+        Raises
+        ------
+        KeyError
+            A missing key.
+        ValueError
+            An illegal value (the :class:`NcoConfig` and :class:`NcoSchedule` checks).
+        """
         cfg = NcoConfig(int(d["acc_bits"]), int(d["lut_addr_bits"]), int(d["lut_amp_bits"]),
                         int(d["update_samples"]))
         return cls(cfg, int(d["interval_samples"]), np.asarray(d["f0_ftw"], dtype=np.int64),
                    np.asarray(d["f1_ftw"], dtype=np.int64), int(d["acc0"]))
 
     def acc_at(self, n: np.ndarray) -> np.ndarray:
-        """Accumulator at integer ADC sample indices ``n`` (int64, closed form)."""
+        """Accumulator at integer ADC sample indices, in closed form (the ground's).
+
+        Parameters
+        ----------
+        n : array_like of int
+            ADC sample indices, ``n >= 0``.
+
+        Returns
+        -------
+        numpy.ndarray
+            int64 ``acc[n]`` in ``[0, 2^W)``: the value sample ``n`` uses (before its
+            increment), equal to the streaming NCO's.
+
+        Notes
+        -----
+        ``acc[n] = A[i] + U (u F0 + F1 u (u - 1) / 2) + r (F0 + u F1) mod 2^W``, ``k = n - i
+        L_s``, ``u = k // U``, ``r = k - u U``, with ``i`` the interval (the last one past the
+        schedule's end).
+        """
         n = np.ascontiguousarray(n, dtype=np.int64)
         out = np.empty(n.size, dtype=np.int64)
         _acc_at(n, self.f0, self.f1, self.a, self.interval_samples, self.config.update_samples,
@@ -164,8 +312,21 @@ class NcoSchedule:
         return out
 
     def cycles_at(self, n_real: np.ndarray) -> np.ndarray:
-        """Phase in cycles [0, 1) at real-valued ADC sample positions (linear between
-        samples, as the phase advances by FTW/2^W per sample)."""
+        """Phase in cycles [0, 1) at real-valued ADC sample positions (float64).
+
+        Parameters
+        ----------
+        n_real : array_like of float
+            ADC sample positions, ``>= 0``.
+
+        Returns
+        -------
+        numpy.ndarray
+            float64 ``frac(acc[n] / 2^W + (x - n) FTW[n] / 2^W)``, ``n = floor(x)``, with
+            ``FTW[n]`` (the increment after sample ``n``) read as a signed ``W``-bit word:
+            linear between samples, as the phase advances.  The LO there is
+            ``exp(-2 pi j phase)`` before the table's phase truncation.
+        """
         n_real = np.ascontiguousarray(n_real, dtype=float)
         out = np.empty(n_real.size)
         _cycles_at(n_real, self.f0, self.f1, self.a, self.interval_samples,
@@ -175,6 +336,8 @@ class NcoSchedule:
 
 @cached_njit
 def _acc_one(n, f0, f1, a, interval, U, W):
+    """``(acc[n], FTW[n])`` in closed form, interval clamped to the schedule (reference and
+    kernel of :meth:`NcoSchedule.acc_at`)."""
     i = n // interval
     if i < 0:
         i = 0
@@ -189,6 +352,7 @@ def _acc_one(n, f0, f1, a, interval, U, W):
 
 @cached_njit
 def _chain_starts(f0, f1, acc0, interval, U, W, a):
+    """``a[i] = acc[i L_s]`` for every interval, from ``acc0`` (:attr:`NcoSchedule.a`)."""
     a[0] = acc0 & ((1 << W) - 1)
     for i in range(1, f0.size):
         a[i] = _acc_one(interval * i - 1, f0[:i], f1[:i], a[:i], interval, U, W)[0]
@@ -197,12 +361,14 @@ def _chain_starts(f0, f1, acc0, interval, U, W, a):
 
 @cached_njit
 def _acc_at(n, f0, f1, a, interval, U, W, out):
+    """Kernel of :meth:`NcoSchedule.acc_at`."""
     for j in range(n.size):
         out[j] = _acc_one(n[j], f0, f1, a, interval, U, W)[0]
 
 
 @cached_njit
 def _cycles_at(x, f0, f1, a, interval, U, W, out):
+    """Kernel of :meth:`NcoSchedule.cycles_at`."""
     inv = 1.0 / float(1 << W)
     for j in range(x.size):
         n = int(math.floor(x[j]))
@@ -213,9 +379,32 @@ def _cycles_at(x, f0, f1, a, interval, U, W, out):
 
 @cached_njit
 def next_update(ftw, i, u, f0, f1, nu):
-    """The FTW schedule at an update boundary: returns the new ``(ftw, i, u)`` (interval
-    ``i``, update ``u`` within it); ``ftw`` steps by ``F1`` per update, so it equals
-    ``F0[i] + u F1[i]``, and restarts at ``F0[i+1]`` with the next interval."""
+    """The FTW schedule at an update boundary (every ``U`` ADC samples).
+
+    Parameters
+    ----------
+    ftw : int64
+        The FTW of the update period that ends, ``F0[i] + u F1[i]``.
+    i, u : int
+        Its interval and its update within the interval.
+    f0, f1 : numpy.ndarray
+        int64 schedule.
+    nu : int
+        Updates per interval, ``L_s / U``.
+
+    Returns
+    -------
+    ftw, i, u
+        The next update period's: ``ftw + F1[i]`` and ``u + 1``, or, when ``u + 1 = nu``
+        and a next interval exists, ``F0[i+1]``, ``i + 1``, 0.  Past the last interval
+        ``u`` keeps counting and the FTW keeps stepping by the last ``F1``.
+
+    Notes
+    -----
+    The running sum is int64, unwrapped; only its value modulo 2^W is used.  The new FTW
+    drives the increment after the first sample of the new update period (that sample
+    still shows the phase accumulated with the old FTW).  A numba kernel.
+    """
     u += 1
     if u == nu and i < f0.size - 1:
         return f0[i + 1], i + 1, 0
@@ -224,8 +413,24 @@ def next_update(ftw, i, u, f0, f1, nu):
 
 @cached_njit
 def nco_start(n0, f0, f1, a, interval, U, W):
-    """State ``(acc, ftw, i, u, r)`` at ADC sample ``n0`` (``r``: sample within the
-    update)."""
+    """The NCO's state at ADC sample ``n0``, in closed form (streaming starts anywhere).
+
+    Parameters
+    ----------
+    n0 : int
+        ADC sample index, ``>= 0``.
+    f0, f1, a : numpy.ndarray
+        int64 schedule and interval-start accumulators (:class:`NcoSchedule`).
+    interval, U, W : int
+        ``L_s``, ``U``, ``W``.
+
+    Returns
+    -------
+    acc, ftw, i, u, r
+        Accumulator ``acc[n0]``, the FTW applied after sample ``n0``, interval (clamped to
+        the last), update within it, and sample within the update (``0 <= r < U``).
+        ``n0 = 0`` gives the reset state ``acc0``, ``F0[0]``, 0, 0, 0.
+    """
     acc, ftw = _acc_one(n0, f0, f1, a, interval, U, W)
     i = min(n0 // interval, f0.size - 1)
     k = n0 - i * interval
@@ -255,13 +460,42 @@ def _nco_block(n0, count, f0, f1, a, interval, U, W, P, cos_t, sin_t, lo):
 
 
 class Nco:
-    """Streaming NCO: produces the LO table words for consecutive ADC samples."""
+    """Streaming NCO: produces the LO table words for consecutive ADC samples.
+
+    Parameters
+    ----------
+    schedule : NcoSchedule
+        The FTW schedule (and through it the :class:`NcoConfig`).
+
+    Attributes
+    ----------
+    s : NcoSchedule
+        The schedule.
+    cos, sin : numpy.ndarray
+        The tables (:func:`lut`).
+    """
 
     def __init__(self, schedule: NcoSchedule):
         self.s = schedule
         self.cos, self.sin = lut(schedule.config)
 
     def block(self, n0: int, count: int) -> np.ndarray:
+        """LO words for ADC samples ``n0 .. n0 + count - 1``.
+
+        Parameters
+        ----------
+        n0 : int
+            First ADC sample index (``>= 0``); the state there comes from the closed form
+            (:func:`nco_start`), so blocks need not be consecutive.
+        count : int
+            Number of samples.
+
+        Returns
+        -------
+        numpy.ndarray
+            int64, ``2 count`` words ``cos, sin, ...`` (``Q1.(A-1)``): ``cos_t[acc[n] >> (W -
+            P)]`` and ``sin_t[...]`` (phase truncation); the LO is ``cos - j sin``.
+        """
         s, c = self.s, self.s.config
         lo = np.empty(2 * count, dtype=np.int64)
         _nco_block(int(n0), int(count), s.f0, s.f1, s.a, s.interval_samples, c.update_samples,

@@ -133,6 +133,8 @@ def param(default: Any, *, doc: str, unit: str = "", lo: float = -INF, hi: float
         Its unit or number format.
     lo, hi : float
         Legal range, inclusive (``lo_open``: ``lo`` itself excluded).
+    lo_open : bool
+        ``lo`` itself is not legal (a range ``(lo, hi]``).
     choices : tuple
         The legal values, instead of a range.
     odd : bool
@@ -181,7 +183,21 @@ def _nested(f: dataclasses.Field) -> type | None:
 def walk(config: type, path: str = "") -> Iterator[tuple[str, Param]]:
     """``(dotted path, Param)`` of every parameter of ``config`` and of the configurations
     it holds, depth first in field order: ``("adc.bits", ...)``, ..., ``("output_bits",
-    ...)``."""
+    ...)``.
+
+    Parameters
+    ----------
+    config : type
+        A configuration class (a dataclass whose fields are made by :func:`param`, or hold
+        nested configurations through ``default_factory``).
+    path : str, default ""
+        Prefix of the dotted paths (the nested configuration's field name and a dot).
+
+    Yields
+    ------
+    tuple of (str, Param)
+        The dotted path and the declaration, ``name`` and ``stage`` filled in.
+    """
     for f in dataclasses.fields(config):
         if META_KEY in f.metadata:
             yield path + f.name, next(p for p in params(config) if p.name == f.name)
@@ -207,7 +223,26 @@ def check(config: Any) -> None:
 
 def configure(config: type, lookup: Callable[[str], Any]) -> Any:
     """An instance of ``config`` with every parameter that has a scenario key set from
-    ``lookup(key)`` (nested configurations likewise; the others keep their defaults)."""
+    ``lookup(key)`` (nested configurations likewise; the others keep their defaults).
+
+    Parameters
+    ----------
+    config : type
+        A configuration class, e.g. :class:`~firmware_model.receiver.FirmwareConfig`.
+    lookup : callable
+        ``lookup(key)``: the scenario's value of a ``[receiver]`` key; passed through
+        :meth:`Param.from_scenario` (its ``key_map``, if any).
+
+    Returns
+    -------
+    object
+        The configuration instance.
+
+    Raises
+    ------
+    ValueError
+        From the configurations' checks, for an illegal value.
+    """
     kw = {}
     for f in dataclasses.fields(config):
         if META_KEY in f.metadata:

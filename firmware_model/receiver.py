@@ -3,9 +3,10 @@ requantiser, streaming, bit-exact.
 
 Order of operations per ADC sample ``n`` (counted from the first sample the chain sees):
 
-1. ADC (:mod:`.adc`): analog I/Q times the AGC gain -> codes -> levels ``Q(N+1).0``.
+1. ADC (:mod:`.adc`): analog I/Q times the AGC gain -> codes -> levels ``Qa.0``
+   (``a = N + 1``; ``vlbi2``: 7).
 2. For each channel: NCO (:mod:`.nco`) LO words ``Q1.(A-1)``; mixer (:mod:`.mixer`)
-   ``Q(N+3).(A-1)``, exact; CIC (:mod:`.cic`) decimating by ``R``, output the mixer width;
+   ``Q(a+2).(A-1)``, exact; CIC (:mod:`.cic`) decimating by ``R``, output the mixer width;
    FIR (:mod:`.fir`) decimating by ``D_f``, output one bit wider; requantiser
    (:mod:`.requant`) to the recorded width with the output AGC's gain word.
 3. The first ``k0`` channel outputs (the filters filling) are not recorded: recorded sample
@@ -19,6 +20,10 @@ Timing: chain output ``k`` is the filters' response centred on ADC sample positi
 and ``k0`` is the first output whose whole impulse response lies on samples ``n >= 0``.
 The timestamp of recorded sample ``m`` is the station time of ADC position
 ``(k0 + m) D + c0``; the emulator starts the ADC so that this is ``m / f_channel``.
+
+Size: the chain's configuration with its derived widths and timing, the fused production
+kernel with the argument that it equals the stage-by-stage path, and the output AGC belong
+with the chain they describe.
 """
 
 from __future__ import annotations
@@ -47,7 +52,29 @@ OUTPUT_BITS = {"ci16_le": 16, "ci8": 8}  #: recorded SigMF datatype -> requantis
 class FirmwareConfig:
     """The whole receiver: the stage configurations and the requantiser's parameters
     (declared with :func:`~firmware_model.params.param`; the table of all of them is
-    :func:`firmware_model.params.parameter_table`)."""
+    :func:`firmware_model.datasheet.parameter_table`).
+
+    Parameters
+    ----------
+    adc, nco, cic, fir : AdcConfig, NcoConfig, CicConfig, FirConfig
+        The stages (defaults: their defaults).
+    output_bits : {8, 16}, default 16
+        Requantiser output width ``b`` (``ci8`` / ``ci16_le``).
+    output_rms_fraction : float, default 0.25
+        Output AGC target, RMS per component as a fraction of the requantiser's full scale
+        ``2^(b-1) - 1``, in (0, 1].
+    timestamp : TimestampConfig
+        The 1PPS timestamp unit.
+    settle_outputs : int, default 1024
+        Channel samples, after the ``k0`` warm-up outputs, that the output AGC measures
+        (:func:`settle_gain`), 1 to 2^24.
+
+    Raises
+    ------
+    ValueError
+        One line naming an illegal parameter (:func:`~firmware_model.params.check`); a
+        mixer wider than 32 bits; CIC registers wider than 62 bits.
+    """
 
     STAGE: ClassVar[str] = "output"
 
@@ -81,9 +108,20 @@ class FirmwareConfig:
 
     @property
     def decimation(self) -> int:
+        """Total decimation ``D = R D_f``: ADC samples per chain output."""
         return self.cic.ratio * self.fir.decimation
 
     def widths(self) -> dict:
+        """Word widths along the chain, bits.
+
+        Returns
+        -------
+        dict
+            ``levels`` ``a``; ``mixer`` ``B_in = a + A + 1``; ``cic_registers`` ``B_in + G``;
+            ``cic_out`` ``B_in``; ``fir_acc`` ``B_in + C + ceil(log2 L)`` (a bound: the sum is
+            exact); ``fir_out`` ``B_in + 1``; ``output`` ``b``.  Recordings log it as
+            ``widths_bits``.
+        """
         lev = self.adc.level_format.bits
         mix = mixer.output_format(lev, self.nco.lut_amp_bits).bits
         return {"levels": lev, "mixer": mix, "cic_registers": self.cic.register_bits(mix),
@@ -92,11 +130,22 @@ class FirmwareConfig:
 
     @property
     def centre_offset_samples(self) -> float:
+        """``c0``: chain output ``k`` is centred on ADC position ``k D + c0``.
+
+        ``c0 = (D_f - 1) R + (R - 1) - (L - 1) R / 2 - N (R M - 1) / 2`` (the newest input
+        sample of output ``k`` minus the FIR's and the CIC's group delays); a half-integer
+        when ``N (R M - 1)`` is odd.
+        """
         R, Df, L = self.cic.ratio, self.fir.decimation, self.fir.taps
         return (Df - 1) * R + (R - 1) - (L - 1) * R / 2 - self.cic.group_delay_samples
 
     @property
     def first_output(self) -> int:
+        """``k0``: the first chain output whose whole impulse response lies on ADC samples
+        ``n >= 0``; recorded sample ``m`` is chain output ``k0 + m``.
+
+        ``k0 = max(0, ceil(((L - 1) R + N (R M - 1) - (D_f - 1) R - (R - 1)) / D))``.
+        """
         R, Df, L = self.cic.ratio, self.fir.decimation, self.fir.taps
         D = self.decimation
         # output k's support starts at k D + (Df-1) R + R - 1 - (L-1) R - N (RM-1)
@@ -104,7 +153,21 @@ class FirmwareConfig:
         return max(0, -(-need // D))
 
     def impulse_response(self, taps_int: np.ndarray) -> np.ndarray:
-        """Overall response CIC * FIR at the ADC rate (float, unit DC gain)."""
+        """Overall response CIC * FIR at the ADC rate (float, unit DC gain).
+
+        Parameters
+        ----------
+        taps_int : numpy.ndarray
+            The FIR's integer taps.
+
+        Returns
+        -------
+        numpy.ndarray
+            float64 ``h``, length ``N (R M - 1) + (L - 1) R + 1``: the CIC's integer
+            response convolved with the taps spaced ``R`` apart, divided by its sum.  Chain
+            output ``k`` is, before rounding and gain, ``sum_i h[i] y[n_k - i]`` of the
+            mixer output ``y``, ``n_k = k D + (D_f - 1) R + R - 1``.
+        """
         h_cic = self.cic.impulse_response().astype(float)
         up = np.zeros((taps_int.size - 1) * self.cic.ratio + 1)
         up[:: self.cic.ratio] = taps_int
@@ -114,13 +177,30 @@ class FirmwareConfig:
     def noise_variance_ratio(self, taps_int: np.ndarray) -> float:
         """``kappa = r[0] / sum_l r[l]`` of the output noise for white input: the factor by
         which the per-sample noise variance differs from the white-equivalent one that sets a
-        tone's phase noise (1 for an integrate-and-dump)."""
+        tone's phase noise (1 for an integrate-and-dump).
+
+        Parameters
+        ----------
+        taps_int : numpy.ndarray
+            The FIR's integer taps.
+
+        Returns
+        -------
+        float
+            ``sum_i h[i]^2 / sum_p (sum_l h[p + l D])^2`` with ``h`` =
+            :meth:`impulse_response`: ``r[l] = sum_i h[i] h[i + l D]`` is the output
+            noise's autocorrelation at output lag ``l``.
+        """
         h, D = self.impulse_response(taps_int), self.decimation
         r0 = float(np.sum(h * h))
         poly = np.array([h[p::D].sum() for p in range(D)])  # sum_l h[n + l D] per phase
         return r0 / float(np.sum(poly * poly))
 
     def to_meta(self, taps_int: np.ndarray) -> dict:
+        """``rings:receiver.firmware`` (and the vectors' ``firmware``): every stage's
+        metadata, the integer FIR ``coefficients`` (``taps_int``), the requantiser's,
+        ``widths_bits``, ``first_output`` (``k0``) and ``centre_offset_samples``
+        (``c0``)."""
         return {
             "adc": self.adc.to_meta(), "nco": self.nco.to_meta(),
             "cic": self.cic.to_meta(self.widths()["mixer"]),
@@ -169,8 +249,10 @@ def _nco_mix_cic(levels, n0, f0, f1, a, interval, U, W, P, cos_t, sin_t,
     arithmetic, modulo 2^64 instead of 2^B: every value stays congruent modulo 2^B to the
     B-bit register's, so the comb (which wraps to B bits first) sees the same number, and
     the registers are written back wrapped at the end.  Held in the state array instead,
-    numba stores and reloads them every sample (5x slower).  tests/test_firmware.py checks
-    this kernel against the stage-by-stage path, bit for bit, over integrator overflow."""
+    numba stores and reloads them every sample (5x slower).
+    tests/firmware_model/test_receiver.py checks this kernel against the stage-by-stage
+    path, bit for bit, for every order over integrator overflow, and the whole chain in
+    blocks of any size."""
     acc, ftw, i, u, r = nco_start(n0, f0, f1, a, interval, U, W)
     mask = (1 << W) - 1
     sh = W - P
@@ -219,7 +301,29 @@ def _nco_mix_cic(levels, n0, f0, f1, a, interval, U, W, P, cos_t, sin_t,
 
 
 class ChannelChain:
-    """One tone channel after the ADC: NCO, mixer, CIC, FIR, requantiser."""
+    """One tone channel after the ADC: NCO, mixer, CIC, FIR, requantiser.
+
+    Parameters
+    ----------
+    config : FirmwareConfig
+        The receiver.
+    schedule : NcoSchedule
+        The channel's FTW schedule, counted from ADC sample 0.
+    taps_int : numpy.ndarray
+        The FIR's integer taps (:func:`~firmware_model.fir.design`).
+    gain : int, optional
+        The requantiser's gain word (unsigned ``Q.16``), held for the scan; None until the
+        output AGC has settled (:func:`settle_gain`; :meth:`process` refuses to run).
+
+    Attributes
+    ----------
+    nco, cic, fir : Nco, Cic, Fir
+        The stages, in their reset state.
+    n, k : int
+        ADC samples consumed and chain outputs produced (reset 0).
+    requant_saturated : int
+        Requantiser components clipped so far.
+    """
 
     def __init__(self, config: FirmwareConfig, schedule: NcoSchedule, taps_int: np.ndarray,
                  gain: int | None = None):
@@ -234,9 +338,36 @@ class ChannelChain:
         self.requant_saturated = 0
 
     def process(self, levels: np.ndarray, taps: dict | None = None) -> np.ndarray:
-        """Consume interleaved ADC levels (the next ADC samples); return the recorded
-        interleaved outputs (warm-up outputs removed).  ``taps``: a dict that receives each
-        stage's output for this block (golden vectors)."""
+        """Consume the next ADC samples; return the recorded outputs they complete.
+
+        Parameters
+        ----------
+        levels : numpy.ndarray
+            int64 interleaved ADC levels ``Qa.0`` of the next ADC samples (blocks of any
+            size, consecutive: sample ``n`` continues from the last block).
+        taps : dict, optional
+            None: the fused production path.  A dict: the stage-by-stage path, and the dict
+            receives this block's ``lo``, ``mixer``, ``cic``, ``fir`` and ``requant``
+            arrays (the golden vectors; ``fir`` and ``requant`` include warm-up outputs).
+            Both paths give the same bits.
+
+        Returns
+        -------
+        numpy.ndarray
+            Interleaved recorded samples (int8 when ``output_bits = 8``, else int16): the
+            requantised chain outputs of this block with index ``>= k0``.
+
+        Raises
+        ------
+        RuntimeError
+            :attr:`gain` is None.  Raised after the block has gone through the NCO, CIC and
+            FIR: the chain's state has advanced, so it is no longer in step with the input.
+
+        Notes
+        -----
+        The saturation counters count every chain output, the ``k0`` warm-up outputs
+        included.
+        """
         count = levels.size // 2
         if taps is None:  # fused production path
             c = self._fused(levels)
@@ -258,6 +389,7 @@ class ChannelChain:
         return q[2 * drop:]
 
     def _fused(self, levels: np.ndarray) -> np.ndarray:
+        """CIC outputs of the block through ``_nco_mix_cic`` (NCO, mixer, CIC fused)."""
         s, nc, cc, cic = self.schedule, self.schedule.config, self.config.cic, self.cic
         out = np.empty(2 * ((levels.size // 2 + cc.ratio) // cc.ratio), dtype=np.int64)
         m = _nco_mix_cic(levels, self.n, s.f0, s.f1, s.a, s.interval_samples,
@@ -267,6 +399,8 @@ class ChannelChain:
         return out[: 2 * m]
 
     def counters(self) -> dict:
+        """``cic_saturated``, ``fir_saturated`` and ``requant_saturated`` so far (ints;
+        warm-up outputs included)."""
         return {"cic_saturated": int(self.cic.saturated[0]),
                 "fir_saturated": int(self.fir.saturated[0]),
                 "requant_saturated": int(self.requant_saturated)}
@@ -276,7 +410,33 @@ def settle_gain(config: FirmwareConfig, schedule: NcoSchedule, taps_int: np.ndar
                 levels: np.ndarray) -> int:
     """Output AGC: run a fresh chain on ADC levels taken before the scan and return the
     gain word that puts the output RMS per component at ``output_rms_fraction`` of full
-    scale."""
+    scale.
+
+    Parameters
+    ----------
+    config : FirmwareConfig
+        The receiver.
+    schedule : NcoSchedule
+        The channel's schedule (the chain starts at ADC sample 0).
+    taps_int : numpy.ndarray
+        The FIR's integer taps.
+    levels : numpy.ndarray
+        int64 interleaved ADC levels from ADC sample 0: the emulator passes the scan's
+        first ``(k0 + settle_outputs) D`` samples, or all of a shorter scan.
+
+    Returns
+    -------
+    int
+        The gain word ``G``, unsigned ``Q.16``, held for the whole scan.
+
+    Notes
+    -----
+    A chain in its reset state (fused path) filters ``levels``; its FIR outputs after the
+    first ``k0`` give ``rms = sqrt(mean(f^2))`` over I and Q together; ``G =
+    gain_word(output_rms_fraction (2^(b-1) - 1) / rms)``, i.e. ``max(1, round(...
+    2^16))``, or ``2^16`` (unity) when ``rms`` is 0 or no output is left.  The requantiser
+    does not run.
+    """
     ch = ChannelChain(config, schedule, taps_int, gain=1 << GAIN_FRAC_BITS)
     k0 = config.first_output
     fo = ch.fir(ch._fused(levels))[2 * k0:].astype(float)
@@ -286,7 +446,31 @@ def settle_gain(config: FirmwareConfig, schedule: NcoSchedule, taps_int: np.ndar
 
 
 class StationReceiver:
-    """One ADC feeding one chain per tone channel; streaming over ADC blocks."""
+    """One ADC feeding one chain per tone channel; streaming over ADC blocks.
+
+    Parameters
+    ----------
+    config : FirmwareConfig
+        The receiver.
+    adc_gain : float
+        The input AGC's gain (:meth:`AdcConfig.gain_for`).
+    schedules : list of NcoSchedule
+        One per channel.
+    gains : list of int, optional
+        The channels' gain words (:func:`settle_gain`); None leaves them unset.
+
+    Attributes
+    ----------
+    adc : Adc
+    float_taps, taps_int : numpy.ndarray
+        The FIR design (:func:`~firmware_model.fir.design`), shared by the channels.
+    channels : list of ChannelChain
+
+    Raises
+    ------
+    ValueError
+        ``gains`` of a length other than ``schedules``'.
+    """
 
     def __init__(self, config: FirmwareConfig, adc_gain: float, schedules: list[NcoSchedule],
                  gains: list[int] | None = None):
@@ -297,7 +481,27 @@ class StationReceiver:
                          zip(schedules, gains or [None] * len(schedules), strict=True)]
 
     def process(self, analog: np.ndarray, taps: list[dict] | None = None) -> list[np.ndarray]:
-        """Consume the next ADC-rate analog samples; return each channel's recorded output."""
+        """Consume the next ADC-rate analog samples; return each channel's recorded output.
+
+        Parameters
+        ----------
+        analog : numpy.ndarray
+            Complex analog input (before the AGC gain), the next ADC samples.
+        taps : list of dict, optional
+            One dict per channel: run stage by stage (ADC codes then decoder) and collect
+            ``input``, ``adc`` (codes), ``levels`` and the channel's stage outputs
+            (:meth:`ChannelChain.process`).  None: the fused production path.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            Per channel, the recorded samples completed in this block (int8 / int16).
+
+        Raises
+        ------
+        RuntimeError
+            A channel's gain word is unset.
+        """
         if taps is None:
             levels = self.adc(analog)
         else:
@@ -309,5 +513,6 @@ class StationReceiver:
                 for i, ch in enumerate(self.channels)]
 
     def counters(self) -> dict:
+        """``{"adc_clipped": int, "channels": [ChannelChain.counters(), ...]}``."""
         return {"adc_clipped": int(self.adc.clipped[0]),
                 "channels": [ch.counters() for ch in self.channels]}

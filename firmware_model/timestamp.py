@@ -31,7 +31,21 @@ COUNTER_BITS = 64
 
 @dataclass(frozen=True)
 class TimestampConfig:
-    """The timestamp unit (parameters declared with :func:`~firmware_model.params.param`)."""
+    """The timestamp unit (parameters declared with :func:`~firmware_model.params.param`).
+
+    Parameters
+    ----------
+    frac_bits : int, default 16
+        TDC fraction bits ``F`` of the latch (``Q64.F``), 0 to 32; 0 is a bare counter.
+    counter_at_t0 : int, default 0
+        Counter value ``C0`` at station time ``T0`` (ADC sample 0), 0 to 2^64 - 1: the
+        counter runs free since power-on and is never reset by the chain.
+
+    Raises
+    ------
+    ValueError
+        One line naming an illegal parameter (:func:`~firmware_model.params.check`).
+    """
 
     STAGE: ClassVar[str] = "timestamp"
 
@@ -46,13 +60,38 @@ class TimestampConfig:
         check(self)
 
     def quantisation_rms_s(self, adc_rate_hz: float) -> float:
+        """RMS of the latch quantisation, seconds: ``2^-F / (f_adc sqrt(12))`` (uniform in
+        ``[-2^-F / f_adc, 0]``) for the ADC rate ``adc_rate_hz``."""
         return 2.0 ** -self.frac_bits / adc_rate_hz / math.sqrt(12.0)
 
 
 def latch(config: TimestampConfig, edge_station_s: np.ndarray, t0_s: float,
           adc_rate_hz: float) -> list[int]:
-    """Latched words ``L_k`` (Python ints, Q64.F) for edges at station times
-    ``edge_station_s``; ``t0_s`` is the station time of counter value ``counter_at_t0``."""
+    """The 1PPS latches: the word the unit latches at each edge.
+
+    Parameters
+    ----------
+    config : TimestampConfig
+        ``F`` and ``C0``.
+    edge_station_s : array_like of float
+        Station times ``T_k`` of the 1PPS edges, seconds.
+    t0_s : float
+        Station time ``T0`` of ADC sample 0 (counter value ``counter_at_t0``).
+    adc_rate_hz : float
+        ``f_adc``, counts per second of station time.
+
+    Returns
+    -------
+    list of int
+        Python ints ``L_k = floor((C0 + (T_k - T0) f_adc) 2^F) mod 2^(64+F)`` (``Q64.F``:
+        count . TDC fraction; the count wraps modulo 2^64).
+
+    Notes
+    -----
+    Truncation (floor), not rounding: the latched time lies in ``[-2^-F / f_adc, 0]`` of
+    the edge.  ``(T_k - T0) f_adc`` is one float64 product; its split into whole counts and
+    a fraction makes the scaling by ``2^F`` exact.
+    """
     out = []
     one = 1 << config.frac_bits
     for t in np.asarray(edge_station_s, dtype=float):
@@ -67,7 +106,40 @@ def latch(config: TimestampConfig, edge_station_s: np.ndarray, t0_s: float,
 
 def comparisons_from_latches(latches, k_s, frac_bits: int, counter_at_t0: int, t0_s: float,
                              adc_rate_hz: float) -> np.ndarray:
-    """The ground's clock comparisons ``T(L_k) - k`` (seconds) from latched words."""
+    """The ground's clock comparisons ``T(L_k) - k`` (seconds) from latched words.
+
+    Parameters
+    ----------
+    latches : sequence of int
+        Latched words ``L_k`` (``Q64.F``), as :func:`latch` makes them.
+    k_s : sequence of float
+        The GNSS second ``k`` of each edge.
+    frac_bits : int
+        ``F``.
+    counter_at_t0 : int
+        ``C0``, the counter at station time ``t0_s``.
+    t0_s : float
+        Station time ``T0`` of counter value ``C0``.
+    adc_rate_hz : float
+        ``f_adc``.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 ``T0 - k + (L_k - C0 2^F) / (2^F f_adc)`` per edge, i.e. ``x(k) + e_k +
+        q_k`` (clock offset, timing noise, quantisation).
+
+    Raises
+    ------
+    ValueError
+        ``latches`` and ``k_s`` of different lengths.
+
+    Notes
+    -----
+    ``L_k - C0 2^F`` is split exactly into whole counts and the fraction before the
+    division.  The counter's wrap is not undone: a latch whose count wrapped past 2^64
+    since ``C0`` comes out ``2^64 / f_adc`` early.
+    """
     one = 1 << int(frac_bits)
     if len(latches) != len(k_s):
         raise ValueError(f"{len(latches)} latches but {len(k_s)} GNSS seconds")
