@@ -59,7 +59,8 @@ from scipy import fft as sfft
 
 from rings_payload.correlator.fringe import fringe_fit
 from rings_payload.correlator.fxresult import FxResult
-from rings_payload.correlator.pipeline import gather, setup
+from rings_payload.correlator.inputs import gather
+from rings_payload.correlator.pipeline import setup
 from rings_payload.correlator.rotation import anchored, kinks, rotate_into, tolerance
 from rings_payload.errors import RecordingError
 from rings_payload.numerics.jit import cached_njit
