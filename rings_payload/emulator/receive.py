@@ -184,6 +184,68 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
         raise RecordingError(f"{meta_path}: not a .sigmf-meta file")
     rx, chans = load_config(Path(config_path))
     meta, data_path, raw = _open_input(meta_path)
+    fs, f_c, t_start = _input_timing(meta, meta_path)
+    cfg = firmware_config(rx)
+    D = cfg.decimation
+    n_in = raw.size // 2
+    n_out = n_in // D - cfg.first_output
+    if n_out < 1:
+        raise RecordingError(f"{data_path}: {n_in} samples give no output after the filters "
+                             f"fill ({(cfg.first_output + 1) * D} needed)")
+    schedules = _channel_schedules(cfg, rx, chans, fs, n_in, config_path)
+    base = [out_dir / f"{meta_path.name[: -len('.sigmf-meta')]}_{c['name']}" for c in chans]
+    refuse_existing([p for b in base for p in paths_for(b)], force)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    block = _InputBlocks(raw, INPUT_SCALE[meta["global"]["core:datatype"]], data_path)
+
+    head = block(0, min(n_in, AGC_SAMPLES))
+    rms = math.sqrt(float(np.mean(head.real**2 + head.imag**2)) / 2.0) if head.size else 0.0
+    adc_gain = cfg.adc.gain_for(rms) if rms > 0 else 1.0
+    settle = min(n_in, (cfg.first_output + cfg.settle_outputs) * D)
+    rcv, gains, taps = settled_receiver(cfg, adc_gain, schedules, block(0, settle))
+    writers = [RecordingWriter(b, rx.output_datatype, force) for b in base]
+    step = rx.block_samples * D
+    need = (cfg.first_output + n_out) * D
+    try:
+        for i0 in range(0, need, step):
+            outs = rcv.process(block(i0, min(step, need - i0)))
+            for w, o in zip(writers, outs, strict=True):
+                w.write(o)
+            if progress:
+                progress(min(step, need - i0))
+        start_s = (cfg.first_output * D + cfg.centre_offset_samples) / fs
+        counters = rcv.counters()
+        paths = []
+        for k, (w, c) in enumerate(zip(writers, chans, strict=True)):
+            receiver = {
+                "model": "firmware", "input": str(meta_path.name),
+                "input_rate_hz": fs, "decimation": D,
+                "output_bits": cfg.output_bits, "lo_freq_hz": f_c,
+                "if_hz": c["offset_hz"], "adc_gain": adc_gain,
+                "output_gain_word": int(gains[k]), "adc_efficiency": efficiency(cfg.adc),
+                "scale_counts_per_unit": scale_counts_per_unit(cfg, adc_gain, gains[k]),
+                "agc_rms_fraction": rx.agc_rms_fraction,
+                "noise_variance_ratio": cfg.noise_variance_ratio(taps),
+                "firmware": cfg.to_meta(taps),
+                "counters": {"samples": w.samples_written,
+                             "adc_clipped_components": counters["adc_clipped"],
+                             **counters["channels"][k]}}
+            glob = _channel_global(meta_path, station, k, c, fs / D, f_c, t_start, start_s,
+                                   receiver, IntegerNcoModel(schedules[k], fs, 0.0, 0.0))
+            cap = [{"core:sample_start": 0, "core:global_index": 0,
+                    "core:datetime": format_utc(t_start, start_s),
+                    "core:frequency": f_c + c["offset_hz"]}]
+            paths.append(w.finish(glob, cap, []))
+        return paths
+    except BaseException:
+        for w in writers:
+            w.abort()
+        raise
+
+
+def _input_timing(meta: dict, meta_path: Path) -> tuple[float, float, np.datetime64]:
+    """The input's sample rate, centre frequency (``captures[0].core:frequency``, 0 if
+    absent) and start time (``captures[0].core:datetime``, 1970-01-01 if absent)."""
     g = meta["global"]
     fs = float(g.get("core:sample_rate", 0.0))
     if not fs > 0:
@@ -196,14 +258,14 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
                             f"{meta_path}: captures[0].core:datetime")
     except ScenarioError as e:
         raise RecordingError(str(e)) from e
-    cfg = firmware_config(rx)
-    D = cfg.decimation
-    fs_ch = fs / D
-    n_in = raw.size // 2
-    n_out = n_in // D - cfg.first_output
-    if n_out < 1:
-        raise RecordingError(f"{data_path}: {n_in} samples give no output after the filters "
-                             f"fill ({(cfg.first_output + 1) * D} needed)")
+    return fs, f_c, t_start
+
+
+def _channel_schedules(cfg, rx: Receiver, chans: list[dict], fs: float, n_in: int,
+                       config_path) -> list[NcoSchedule]:
+    """Each channel's open-loop NCO schedule: ``offset_hz + drift_hz_per_s n / f_s`` at input
+    sample ``n``, one FTW per ``nco_update_s`` (a whole number of ``update_samples``);
+    refused where the channel would leave the input's band during the capture."""
     interval = max(cfg.nco.update_samples,
                    int(round(rx.nco_update_s * fs / cfg.nco.update_samples))
                    * cfg.nco.update_samples)
@@ -218,104 +280,48 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
                                 f"+/-{edge:g} Hz of the input's centre (rate {fs:g} Hz)")
 
         def freq(n, c=c):
-            """The channel's NCO frequency (Hz) at input sample ``n``.
-
-            Parameters
-            ----------
-            n : array_like
-                Input sample positions.
-            c : dict
-                The channel (bound per channel): ``offset_hz + drift_hz_per_s n / f_s``.
-            """
+            """The channel's NCO frequency (Hz) at input sample positions ``n``."""
             return c["offset_hz"] + c["drift_hz_per_s"] * np.asarray(n, dtype=float) / fs
 
         schedules.append(NcoSchedule.from_frequency(cfg.nco, freq, fs, interval, n_int, 0.0))
-    base = [out_dir / f"{meta_path.name[: -len('.sigmf-meta')]}_{c['name']}" for c in chans]
-    refuse_existing([p for b in base for p in paths_for(b)], force)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    scale = INPUT_SCALE[g["core:datatype"]]
+    return schedules
 
-    def block(i0: int, count: int) -> np.ndarray:
-        """Input samples ``i0 .. i0+count-1`` as analog values (:data:`INPUT_SCALE`).
 
-        Parameters
-        ----------
-        i0 : int
-            First input sample.
-        count : int
-            Number of samples.
+class _InputBlocks:
+    """Blocks of the input as analog values: interleaved components times the datatype's
+    :data:`INPUT_SCALE`, refused where a sample is not finite."""
 
-        Returns
-        -------
-        ndarray of complex128
+    def __init__(self, raw: np.ndarray, scale: float, data_path: Path):
+        self.raw, self.scale, self.data_path = raw, scale, data_path
 
-        Raises
-        ------
-        RecordingError
-            A sample is not finite.
-        """
-        r = np.asarray(raw[2 * i0: 2 * (i0 + count)], dtype=np.float64) * scale
+    def __call__(self, i0: int, count: int) -> np.ndarray:
+        """Input samples ``i0 .. i0+count-1``, complex128."""
+        r = np.asarray(self.raw[2 * i0: 2 * (i0 + count)], dtype=np.float64) * self.scale
         x = r[0::2] + 1j * r[1::2]
         if not np.all(np.isfinite(x)):
             bad = int(np.argmax(~np.isfinite(x)))
-            raise RecordingError(f"{data_path}: non-finite sample at index {i0 + bad}; "
+            raise RecordingError(f"{self.data_path}: non-finite sample at index {i0 + bad}; "
                                  "accepted: finite values")
         return x
 
-    head = block(0, min(n_in, AGC_SAMPLES))
-    rms = math.sqrt(float(np.mean(head.real**2 + head.imag**2)) / 2.0) if head.size else 0.0
-    adc_gain = cfg.adc.gain_for(rms) if rms > 0 else 1.0
-    settle = min(n_in, (cfg.first_output + cfg.settle_outputs) * D)
-    rcv, gains, taps = settled_receiver(cfg, adc_gain, schedules, block(0, settle))
-    dt_out = rx.output_datatype
-    writers = [RecordingWriter(b, dt_out, force) for b in base]
-    step = rx.block_samples * D
-    need = (cfg.first_output + n_out) * D
-    try:
-        for i0 in range(0, need, step):
-            outs = rcv.process(block(i0, min(step, need - i0)))
-            for w, o in zip(writers, outs, strict=True):
-                w.write(o)
-            if progress:
-                progress(min(step, need - i0))
-        start_s = (cfg.first_output * D + cfg.centre_offset_samples) / fs
-        kappa = cfg.noise_variance_ratio(taps)
-        counters = rcv.counters()
-        paths = []
-        for k, (w, c) in enumerate(zip(writers, chans, strict=True)):
-            nco = IntegerNcoModel(schedules[k], fs, 0.0, 0.0)
-            glob = {
-                "core:sample_rate": fs_ch,
-                "core:recorder": f"rings receive {__version__} (firmware receiver)",
-                "core:description": f"channel {c['name']} of {meta_path.name} through the RINGS "
-                                    "bit-exact receiver",
-                "core:extensions": [{"name": "rings", "version": "0.1.0", "optional": True}],
-                "rings:station_id": station, "rings:station_index": 0,
-                "rings:tone_name": c["name"], "rings:tone_index": k,
-                "rings:sky_freq_hz": f_c + c["offset_hz"],
-                "rings:time": {"epoch_utc": format_utc(t_start), "start_s": start_s,
-                               "clock": "external", "gnss_1pps": None},
-                "rings:receiver": {
-                    "model": "firmware", "input": str(meta_path.name),
-                    "input_rate_hz": fs, "decimation": D,
-                    "output_bits": cfg.output_bits, "lo_freq_hz": f_c,
-                    "if_hz": c["offset_hz"], "adc_gain": adc_gain,
-                    "output_gain_word": int(gains[k]), "adc_efficiency": efficiency(cfg.adc),
-                    "scale_counts_per_unit": scale_counts_per_unit(cfg, adc_gain, gains[k]),
-                    "agc_rms_fraction": rx.agc_rms_fraction, "noise_variance_ratio": kappa,
-                    "firmware": cfg.to_meta(taps),
-                    "counters": {"samples": w.samples_written,
-                                 "adc_clipped_components": counters["adc_clipped"],
-                                 **counters["channels"][k]}},
-                "rings:nco": {**nco.to_meta(), "note": "if_hz = 0: the NCO phase is the whole "
-                                                       "applied phase (input time axis)"},
-            }
-            cap = [{"core:sample_start": 0, "core:global_index": 0,
-                    "core:datetime": format_utc(t_start, start_s),
-                    "core:frequency": f_c + c["offset_hz"]}]
-            paths.append(w.finish(glob, cap, []))
-        return paths
-    except BaseException:
-        for w in writers:
-            w.abort()
-        raise
+
+def _channel_global(meta_path: Path, station: str, k: int, c: dict, fs_ch: float, f_c: float,
+                    t_start, start_s: float, receiver: dict, nco: IntegerNcoModel) -> dict:
+    """The SigMF ``global`` object of channel ``k``'s recording: what the emulator's
+    recordings carry of the receiver, the NCO and the time, without orbits or a target (the
+    ground does not know them here)."""
+    return {
+        "core:sample_rate": fs_ch,
+        "core:recorder": f"rings receive {__version__} (firmware receiver)",
+        "core:description": f"channel {c['name']} of {meta_path.name} through the RINGS "
+                            "bit-exact receiver",
+        "core:extensions": [{"name": "rings", "version": "0.1.0", "optional": True}],
+        "rings:station_id": station, "rings:station_index": 0,
+        "rings:tone_name": c["name"], "rings:tone_index": k,
+        "rings:sky_freq_hz": f_c + c["offset_hz"],
+        "rings:time": {"epoch_utc": format_utc(t_start), "start_s": start_s,
+                       "clock": "external", "gnss_1pps": None},
+        "rings:receiver": receiver,
+        "rings:nco": {**nco.to_meta(), "note": "if_hz = 0: the NCO phase is the whole "
+                                               "applied phase (input time axis)"},
+    }
