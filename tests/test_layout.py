@@ -6,9 +6,8 @@
   modules, belongs to the emulator or the scenario (``truth.h5`` lives in the emulator).
 * The recordings' package knows nothing of the emulator or the scenario either.
 * ``firmware_model`` is pure: it imports nothing of ``rings_payload``.
-* No module over 300 lines of code (docstrings, comments and blank lines not counted:
-  numpydoc docstrings are welcome however long) unless its docstring says why (a line
-  ``Size: ...``).
+* No module over 400 lines, nor over 300 lines of code (docstrings, comments and blank
+  lines not counted), unless its docstring says why (a line ``Size: ...``).
 """
 
 from __future__ import annotations
@@ -20,7 +19,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("rings_payload", "firmware_model")
-MAX_LINES = 300
+MAX_LINES = 400
+MAX_CODE_LINES = 300
 
 
 def _modules() -> dict[str, Path]:
@@ -159,12 +159,12 @@ def test_modules_are_small_or_say_why():
     long = {}
     for name, path in MODULES.items():
         text = path.read_text(encoding="utf-8")
-        n = code_lines(text)
+        n, total = code_lines(text), text.count("\n")
         doc = ast.get_docstring(ast.parse(text)) or ""
-        if n > MAX_LINES and "Size:" not in doc:
-            long[name] = n
-    assert long == {}, (f"modules over {MAX_LINES} lines of code without a 'Size:' reason: "
-                        f"{long}")
+        if (n > MAX_CODE_LINES or total > MAX_LINES) and "Size:" not in doc:
+            long[name] = (total, n)
+    assert long == {}, (f"modules over {MAX_LINES} lines or {MAX_CODE_LINES} lines of code "
+                        f"without a 'Size:' reason (lines, code lines): {long}")
 
 
 def test_every_module_says_what_it_is():

@@ -21,6 +21,9 @@ Formulae (paper section in brackets):
   ``dtheta = cot(theta) dB / B``; for two satellites with independent isotropic errors of
   3-D rms ``s``, the along-baseline component has rms ``s sqrt(2/3)``.
 * RSS and angle [4.6]: root sum square of the terms; ``dtheta = c dtau / (B sin theta)``.
+
+Size: over 400 lines with its numpydoc, under 300 of code; every recomputed row of the paper's
+budget in one table, each beside its derivation.
 """
 
 from __future__ import annotations

@@ -47,6 +47,9 @@ skipped, APs with none left too.  Memory: a chunk holds its APs' samples as reco
 Validated (tests/correlator/test_fx.py) with the fast receiver, a 100 kHz channel and ~20 ksym/s
 telemetry: noiseless, the residual is recovered to a few ns out of ~160 ns; with noise the
 scatter over sessions matches the formal sigma.
+
+Size: over 400 lines with its numpydoc, under 300 of code; the FX steps share one chunk plan
+and its buffers (fringe fit and result apart).
 """
 
 from __future__ import annotations

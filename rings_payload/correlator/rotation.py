@@ -28,6 +28,9 @@ term is within tolerance, else the exact chains) and copies the pre-rotated fail
 Agreement with the per-sample rotation to :data:`ROT_TOL_CYCLES` (or the exact phase's own
 precision late in long recordings, :func:`tolerance`), tested
 (tests/correlator/test_fx.py, tests/correlator/test_correlator.py).
+
+Size: over 400 lines with its numpydoc, under 300 of code; the rotation plan and the kernels
+that execute it belong together.
 """
 
 from __future__ import annotations

@@ -34,6 +34,9 @@ first (FMA contraction or not), so a kernel's result depended on what else the p
 the process that filled the numba cache) had compiled before.  Written out, a product takes
 the flags of the kernel it is in; over integer samples it is never contracted (what the
 cold-cache outputs had, kept bit for bit).
+
+Size: over 400 lines with its numpydoc, under 300 of code; the recursions and the anchor fits
+they need are one numerical method.
 """
 
 from __future__ import annotations

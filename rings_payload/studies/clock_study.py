@@ -14,6 +14,9 @@ What it computes (per satellite, 1 s spacing, ``tau0_s = 1``):
   for the difference of the two (the clock term of the budget), for each correction interval
   ``W``, and the carrier phase ``2 pi f`` times it at S, X and Ka band;
 * the paper's clock claims beside what the paper's own inputs give and what was measured.
+
+Size: over 400 lines with its numpydoc, under 300 of code; the study, its claims table and its
+figures share one set of arrays.
 """
 
 from __future__ import annotations
