@@ -13,6 +13,7 @@ import click
 from rings_payload import scenario as scenario_mod
 from rings_payload.cli.ground import correlate_to_files, format_summary
 from rings_payload.cli.group import load_scenario, main, progress
+from rings_payload.errors import RingsError
 
 
 # ----------------------------------------------------------------------------- scenario
@@ -160,34 +161,65 @@ def demo(out, seed, force, quiet):
 
 # ----------------------------------------------------------------------------- firmware
 @main.command("receive")
-@click.argument("input_meta", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--config", "config", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="receiver configuration (TOML: [receiver] and [[channels]])")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
+              default=None,
+              help="receiver configuration (TOML: [receiver] and [[channels]]) for an external "
+                   "capture (one input)")
+@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False, path_type=Path),
+              default=None,
+              help="the scenario a rings stimulus was made from: its receiver, faults and "
+                   "metadata (inputs: stimulus .sigmf-meta files or their collection)")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path))
-@click.option("--station", default="SDR", show_default=True, help="station id to record")
+@click.option("--station", default="SDR", show_default=True,
+              help="--config: station id to record")
+@click.option("--seed", type=int, default=None, help="--scenario: override its seed")
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 @click.option("--quiet", is_flag=True, help="no progress bar")
-def receive_cmd(input_meta, config, out, station, force, quiet):
-    """Run the bit-exact receiver on an external SigMF recording taken at the ADC rate.
+def receive_cmd(inputs, config, scenario_file, out, station, seed, force, quiet):
+    """Run the bit-exact receiver on an external SigMF recording taken at the ADC rate
+    (--config), or on a rings stimulus (--scenario).
 
     \f
     Parameters
     ----------
-    input_meta : Path
-        The input's ``.sigmf-meta``.
-    config : Path
+    inputs : tuple of Path
+        ``--config``: the input's ``.sigmf-meta`` (one); ``--scenario``: stimulus
+        ``.sigmf-meta`` files or the stimulus collection.
+    config : Path or None
         ``--config``: the receiver configuration (``[receiver]``, ``[[channels]]``).
+    scenario_file : Path or None
+        ``--scenario``: the scenario of the stimulus.
     out : Path
         ``--out``: the output folder.
     station : str
-        ``--station``: the ``rings:station_id`` written.
+        ``--station``: the ``rings:station_id`` written (``--config``).
+    seed : int or None
+        ``--seed``: the seed the stimulus was made with, if not the scenario's.
     force : bool
         ``--force``: overwrite existing outputs.
     quiet : bool
-        ``--quiet``: no progress bar (its total is the data file's size over 4 bytes).
+        ``--quiet``: no progress bar.
     """
+    if (config is None) == (scenario_file is None):
+        raise RingsError("rings receive: give exactly one of --config (an external capture) "
+                         "and --scenario (a rings stimulus)")
+    if scenario_file is not None:
+        from rings_payload.emulator.playback import receive_stimulus
+
+        sc = load_scenario(scenario_file, seed)
+        n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
+        with progress(n * len(inputs) * len(sc.tones), "receiving", quiet) as bar:
+            paths = receive_stimulus(list(inputs), sc, out, force=force, progress=bar.update)
+        for p in paths:
+            click.echo(f"wrote {p}")
+        return
+    if len(inputs) != 1:
+        raise RingsError(f"rings receive --config: {len(inputs)} inputs; accepted: one "
+                         ".sigmf-meta")
     from rings_payload.emulator.receive import receive
 
+    input_meta = inputs[0]
     size = (Path(str(input_meta)[: -len(".sigmf-meta")] + ".sigmf-data").stat().st_size
             if str(input_meta).endswith(".sigmf-meta") and
             Path(str(input_meta)[: -len(".sigmf-meta")] + ".sigmf-data").exists() else 0)
@@ -196,6 +228,50 @@ def receive_cmd(input_meta, config, out, station, force, quiet):
                         progress=bar.update)
     for p in paths:
         click.echo(f"wrote {p}")
+
+
+@main.command("stimulus")
+@click.argument("scenario_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="output directory (created if missing)")
+@click.option("--seed", type=int, default=None, help="override the scenario's seed")
+@click.option("--format", "fmt", type=click.Choice(["cf32_le", "ci16_le", "ci8", "cf64_le"]),
+              default="cf32_le", show_default=True,
+              help="SigMF datatype of the samples (cf64_le: exact; rings receive --scenario "
+                   "then reproduces rings generate bit for bit)")
+@click.option("--force", is_flag=True, help="overwrite existing outputs")
+@click.option("--quiet", is_flag=True, help="no progress bar")
+def stimulus_cmd(scenario_file, out, seed, fmt, force, quiet):
+    """Write each station's receiver input (for SDR playback), a collection and truth.h5.
+
+    \f
+    Parameters
+    ----------
+    scenario_file : Path
+        The scenario.
+    out : Path
+        ``--out``: the output folder.
+    seed : int or None
+        ``--seed``: replaces the scenario's seed.
+    fmt : str
+        ``--format``: the datatype written.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    quiet : bool
+        ``--quiet``: no progress bar.
+    """
+    from rings_payload.emulator.stimulus import write_stimulus
+    from rings_payload.scenario import firmware_config
+
+    sc = load_scenario(scenario_file, seed)
+    n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
+    d = firmware_config(sc.receiver).decimation
+    with progress(n * d * len(sc.stations), "stimulus", quiet) as bar:
+        res = write_stimulus(sc, out, fmt, force=force, progress=bar.update)
+    click.echo(f"wrote {len(res['stimuli'])} stimuli of {res['samples'][0]} samples at "
+               f"{res['adc_rate_hz']:g} Hz ({fmt}, scale "
+               + ", ".join(f"{s:g}" for s in res["scale"]) + f"), {res['collection']}, "
+               f"{res['truth']}")
 
 
 @main.group()

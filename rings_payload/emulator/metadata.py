@@ -100,9 +100,6 @@ def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, star
     """
     scn = model.scenario
     st, tone = scn.stations[j], scn.tones[k]
-    grid = model.eph_ground[j].t_s
-    pos, vel = model.eph_ground[j].table(grid)
-    pr = model.target_prior
     return {
         "core:sample_rate": sample_rate_hz,
         "core:recorder": f"RINGS payload emulator {__version__} ({scn.receiver.model} receiver)",
@@ -126,6 +123,32 @@ def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, star
                        "clock": scn.clock.preset, "gnss_1pps": pps},
         "rings:receiver": receiver,
         "rings:nco": nco,
+        **orbit_meta(model, j),
+    }
+
+
+def orbit_meta(model: SessionModel, j: int) -> dict:
+    """``rings:ephemeris`` (the ground's table of station ``j``'s orbit, with the OD error
+    the ground assumes) and ``rings:target_apriori`` (the a-priori target at emission
+    times): what every file of station ``j`` carries of the geometry.
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model.
+    j : int
+        Station index.
+
+    Returns
+    -------
+    dict
+        The two fields, in this order.
+    """
+    scn, st = model.scenario, model.scenario.stations[j]
+    grid = model.eph_ground[j].t_s
+    pos, vel = model.eph_ground[j].table(grid)
+    pr = model.target_prior
+    return {
         "rings:ephemeris": {"frame": FRAME, "t_s": grid.tolist(), "pos_m": pos.tolist(),
                             "vel_m_per_s": vel.tolist(), "sigma_m": st.od_error_m},
         "rings:target_apriori": {

@@ -35,99 +35,14 @@ from firmware_model.buffer import OnboardBuffer
 from firmware_model.framer import Framer
 from firmware_model.receiver import StationReceiver, settle_gain
 from firmware_model.requant import GAIN_FRAC_BITS
-from rings_payload.emulator.components import sky_components
+from rings_payload.emulator.analog import input_rms, station_input
 from rings_payload.emulator.deframer import ChannelSink
 from rings_payload.emulator.metadata import latches_for
 from rings_payload.emulator.plan import StationPlan, plan_station
 from rings_payload.numerics.jit import cached_njit
-from rings_payload.numerics.splitphase import frac_product_array
 from rings_payload.recording.nco import IntegerNcoModel
 from rings_payload.recording.writer import RecordingWriter
 from rings_payload.signal.linkbudget import undb
-from rings_payload.signal.sky import add_thermal_noise, add_tones
-
-
-class AnalogInput:
-    """The signal at station ``j``'s ADC (step 2), in blocks of ADC samples in order.
-
-    Every sky component of every tone at its IF, the interferer of the faults, and thermal
-    noise.
-
-    Parameters
-    ----------
-    model : SessionModel
-        The session model (true delay, clock, transmitter phases).
-    j : int
-        Station index.
-    plan : StationPlan
-        The station's tuning and timing (:func:`~rings_payload.emulator.plan.plan_station`).
-    snr : list of float
-        Per tone, the SNR per channel sample (linear): tone ``k``'s amplitude is
-        ``sqrt(snr[k])``.
-    rng : numpy.random.Generator
-        The thermal-noise stream (one per station: all tones share the ADC), drawn from
-        in sample order.
-    """
-
-    def __init__(self, model, j: int, plan: StationPlan, snr: list[float], rng):
-        scn = model.scenario
-        self.plan, self.clock = plan, model.clocks[j]
-        self.comps, self.comp_if = [], []  # every sky component of every tone, and its IF
-        for k in range(len(scn.tones)):
-            c, off = sky_components(scn, k, model.delay_true[j], math.sqrt(snr[k]),
-                                    model.tx_phase_rad[k])
-            self.comps += c
-            self.comp_if += [plan.if_hz[k] + o for o in off]
-        self.thermal = bool(scn.noise.thermal)
-        self.noise_rng = rng
-        self.rfi = None
-
-    def add_rfi(self, if_hz: float, amplitude: float, phase_cycles: float) -> None:
-        """Add a fixed-frequency carrier at ``if_hz`` (station frame) on top of the sky.
-
-        Parameters
-        ----------
-        if_hz : float
-            Its frequency relative to the first LO, Hz.
-        amplitude : float
-            Its amplitude, in the units where tone ``k``'s is ``sqrt(SNR_k)``.
-        phase_cycles : float
-            Its phase at ADC sample 0, cycles.
-        """
-        self.rfi = (if_hz, amplitude, phase_cycles)
-
-    def block(self, n0: int, count: int) -> np.ndarray:
-        """The analog input at ADC samples ``n0 .. n0 + count - 1``.
-
-        Parameters
-        ----------
-        n0 : int
-            First ADC sample (blocks must come in order: the noise stream is sequential).
-        count : int
-            Number of samples.
-
-        Returns
-        -------
-        ndarray of complex128
-            In units where tone ``k``'s amplitude is ``sqrt(SNR_k)``: the tones at station
-            times ``T_n = t_adc0_s + n / f_adc``
-            (:func:`~rings_payload.signal.sky.add_tones`, the clock applied), the
-            interferer ``a exp(2 pi j (phi + frac(n f_if / f_adc)))``, and circular
-            Gaussian noise of variance ``D`` per sample (``[noise].thermal``), so that the
-            SNR per channel sample is ``SNR_k``.
-        """
-        plan, D = self.plan, self.plan.config.decimation
-        out = np.zeros(count, dtype=np.complex128)
-        add_tones(out, self.comps, plan.t_adc0_s, plan.adc_rate_hz, n0, self.clock,
-                  self.comp_if)
-        if self.rfi is not None:
-            f_if, amp, ph0 = self.rfi
-            c = ph0 + frac_product_array(f_if / plan.adc_rate_hz,
-                                         n0 + np.arange(count, dtype=float))
-            out += amp * np.exp(2j * np.pi * c)
-        if self.thermal:
-            add_thermal_noise(out, self.noise_rng, float(D))
-        return out
 
 
 @cached_njit
@@ -270,7 +185,8 @@ def scale_counts_per_unit(cfg, adc_gain: float, gain_word: int) -> float:
             * gain_word / 2.0 ** GAIN_FRAC_BITS)
 
 
-def run_station(model, j: int, writers: list[RecordingWriter | None], progress=None) -> dict:
+def run_station(model, j: int, writers: list[RecordingWriter | None], progress=None,
+                source=None) -> dict:
     """Emulate station ``j``'s payload into ``writers`` (module docstring, steps 1 to 5).
 
     Parameters
@@ -283,6 +199,11 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
         One per tone; None for a channel the payload does not deliver.
     progress : callable, optional
         Told of the channel samples (ADC samples / ``D``) each block produced.
+    source : callable, optional
+        ``source(plan)`` gives the ADC's input instead of the synthesis (an object with
+        ``block(n0, count)`` as :class:`~.analog.AnalogInput` has): ``rings receive --scenario``
+        plays a stimulus file through the same chain.  The fault stream is drawn as without
+        it, so the downlink loses the same frames.
 
     Returns
     -------
@@ -296,17 +217,13 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
     plan = plan_station(model, j)
     cfg, D = plan.config, plan.config.decimation
     fs_ch = rx.channel_rate_hz
-    thermal = bool(scn.noise.thermal)
     snr = [undb(model.budgets[j][k].snr_per_sample_db) for k in range(len(scn.tones))]
-    sky = AnalogInput(model, j, plan, snr, model.noise_rng(j, 0))
-    sigma = math.sqrt(0.5 * ((D if thermal else 0.0) + sum(snr)))
+    sky, frng = station_input(model, j, plan, snr)
+    if source is not None:
+        sky = source(plan)
+    sigma = input_rms(plan, bool(scn.noise.thermal), snr)
     faults = model.faults
     adc_gain = (cfg.adc.gain_for(sigma) if sigma > 0 else 1.0) * faults.adc_gain_factor(j)
-    frng = faults.rng(j)
-    if (name := faults.rfi_tone(j)) is not None:
-        k_rfi = [t.name for t in scn.tones].index(name)
-        off, amp, ph = faults.rfi_carrier(model, j, snr[k_rfi], frng)
-        sky.add_rfi(plan.if_hz[k_rfi] + off, amp, ph)
 
     # AGC (step 3): the output gains settle on the scan's first samples
     block = rx.block_samples * D

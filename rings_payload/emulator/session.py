@@ -76,36 +76,9 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
     model = build(scn)
     metas, counters = [], {}
     for j in range(len(scn.stations)):
-        writers = [RecordingWriter(out_dir / recording_base(scn, j, k),
-                                   scn.receiver.output_datatype, force)
-                   if model.faults.delivers(j, t.name) else None
-                   for k, t in enumerate(scn.tones)]
-        try:
-            if scn.receiver.model == "firmware":
-                res = run_station(model, j, writers, progress)
-                pps = pps_meta(model, j, res["latches"])
-                chans = res["channels"]
-            else:  # the same timestamp unit, counting at the firmware's ADC rate
-                rate = scn.receiver.channel_rate_hz * firmware_config(scn.receiver).decimation
-                pps = pps_meta(model, j, latches_for(model, j, rate, 0.0))
-                chans = [None if w is None else fast_channel(model, j, k, w, progress)
-                         for k, w in enumerate(writers)]
-            for k, (w, ch) in enumerate(zip(writers, chans, strict=True)):
-                if w is None:
-                    continue
-                ann = [{"core:sample_start": 0, "core:sample_count": w.samples_written,
-                        "core:label": "scan",
-                        "core:comment": f"tone {scn.tones[k].name}, station {scn.stations[j].id}"}]
-                ann = sorted(ann + ch["annotations"], key=lambda a: a["core:sample_start"])
-                g = global_meta(model, j, k, scn.receiver.channel_rate_hz, 0.0,
-                                 ch["receiver"], ch["nco"], pps)
-                metas.append(w.finish(g, ch["captures"], ann))
-                counters[f"{scn.stations[j].id}/{scn.tones[k].name}"] = ch["receiver"]["counters"]
-        except BaseException:
-            for w in writers:
-                if w is not None:
-                    w.abort()
-            raise
+        m, c = write_station(model, j, out_dir, force, progress)
+        metas += m
+        counters.update(c)
     coll = write_collection(out_dir / f"{scn.session.name}.sigmf-collection", metas,
                             f"RINGS session {scn.session.name}: {len(metas)} recordings",
                             force=force)
@@ -113,3 +86,65 @@ def generate(scn: Scenario, out_dir: str | Path, force: bool = False,
     n_out = int(round(scn.duration_s * scn.receiver.channel_rate_hz))
     return {"collection": coll, "truth": truth_path, "recordings": metas,
             "samples_per_recording": n_out, "counters": counters, "model": model}
+
+
+def write_station(model, j: int, out_dir: Path, force: bool = False, progress=None,
+                  source=None) -> tuple[list[Path], dict]:
+    """Station ``j``'s recordings into ``out_dir``: its receiver path run into one writer per
+    delivered tone, then each recording's metadata (:mod:`.metadata`).
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session model.
+    j : int
+        Station index.
+    out_dir : Path
+        An existing folder.
+    force : bool
+        Overwrite existing recordings.
+    progress : callable, optional
+        Told of the channel samples done.
+    source : callable, optional
+        The firmware path's input instead of the synthesis
+        (:func:`~rings_payload.emulator.payload.run_station`).
+
+    Returns
+    -------
+    tuple
+        ``(metas, counters)``: the ``.sigmf-meta`` paths written and, per ``STATION/TONE``,
+        the receiver's counters.  On any error every recording of the station is aborted.
+    """
+    scn = model.scenario
+    metas, counters = [], {}
+    writers = [RecordingWriter(out_dir / recording_base(scn, j, k),
+                               scn.receiver.output_datatype, force)
+               if model.faults.delivers(j, t.name) else None
+               for k, t in enumerate(scn.tones)]
+    try:
+        if scn.receiver.model == "firmware":
+            res = run_station(model, j, writers, progress, source)
+            pps = pps_meta(model, j, res["latches"])
+            chans = res["channels"]
+        else:  # the same timestamp unit, counting at the firmware's ADC rate
+            rate = scn.receiver.channel_rate_hz * firmware_config(scn.receiver).decimation
+            pps = pps_meta(model, j, latches_for(model, j, rate, 0.0))
+            chans = [None if w is None else fast_channel(model, j, k, w, progress)
+                     for k, w in enumerate(writers)]
+        for k, (w, ch) in enumerate(zip(writers, chans, strict=True)):
+            if w is None:
+                continue
+            ann = [{"core:sample_start": 0, "core:sample_count": w.samples_written,
+                    "core:label": "scan",
+                    "core:comment": f"tone {scn.tones[k].name}, station {scn.stations[j].id}"}]
+            ann = sorted(ann + ch["annotations"], key=lambda a: a["core:sample_start"])
+            g = global_meta(model, j, k, scn.receiver.channel_rate_hz, 0.0,
+                             ch["receiver"], ch["nco"], pps)
+            metas.append(w.finish(g, ch["captures"], ann))
+            counters[f"{scn.stations[j].id}/{scn.tones[k].name}"] = ch["receiver"]["counters"]
+    except BaseException:
+        for w in writers:
+            if w is not None:
+                w.abort()
+        raise
+    return metas, counters

@@ -32,35 +32,10 @@ from rings_payload.errors import RecordingError
 from rings_payload.geometry.angle import theta_of
 from rings_payload.geometry.lighttime import wavefront_at_station1
 from rings_payload.geometry.timebase import format_utc
+from rings_payload.scenario import dumps as scenario_dumps
 from rings_payload.util.atomic import atomic_path
 
 GRID_STEP_S = 0.5
-
-
-def _toml_of(scn) -> str:
-    """The scenario as TOML text (defaults included, unset optional floats left out), for
-    the root attribute ``scenario_toml``."""
-    lines = []
-
-    def val(v):
-        """``v`` as a TOML value (booleans, quoted strings, ``repr`` of numbers)."""
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        return repr(v)
-
-    d = scn.to_dict()
-    for sec in ("session", "target", "link", "receiver", "noise", "clock", "faults"):
-        lines.append(f"[{sec}]")
-        lines += [f"{k} = {val(v)}" for k, v in d[sec].items()]
-        lines.append("")
-    for sec in ("stations", "tones"):
-        for item in d[sec]:
-            lines.append(f"[[{sec}]]")
-            lines += [f"{k} = {val(v)}" for k, v in item.items()]
-            lines.append("")
-    return "\n".join(lines)
 
 
 def write_truth(path: Path, model, force: bool = False, events: dict | None = None) -> Path:
@@ -101,7 +76,7 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
     t1 = np.arange(-1.0, T + 1.0 + GRID_STEP_S, GRID_STEP_S)
     wf = wavefront_at_station1(model.eph_true[0], model.eph_true[1], model.target_true, t1)
     with atomic_path(path, force) as tmp, h5py.File(tmp, "w") as f:
-        f.attrs["scenario_toml"] = _toml_of(scn)
+        f.attrs["scenario_toml"] = scenario_dumps(scn)
         f.attrs["seed"] = scn.seed
         f.attrs["rings_version"] = __version__
         f.attrs["epoch_utc"] = format_utc(scn.epoch)

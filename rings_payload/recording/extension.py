@@ -58,6 +58,11 @@ OBJECT_KEYS = {
     "rings:target_apriori": ("frame", "t_s", "pos_m", "vel_m_per_s"),
 }
 
+#: the keys of a stimulus file's ``rings:stimulus`` (``rings stimulus``; see
+#: rings.sigmf-ext.md, "Stimulus files") that a player needs
+STIMULUS_KEYS = ("lo_freq_hz", "adc_rate_hz", "decimation", "samples", "scale_per_unit",
+                 "full_scale", "rms_per_component", "clipped_components", "tones")
+
 _JSON_TYPES = {"string": str, "integer": int, "double": (int, float), "object": dict}
 
 

@@ -15,6 +15,7 @@ DATATYPES = {
     "ci16_le": (np.dtype("<i2"), 2),
     "ci8": (np.dtype("i1"), 2),
     "cf32_le": (np.dtype("<f4"), 2),
+    "cf64_le": (np.dtype("<f8"), 2),  # the stimulus at full precision (rings stimulus)
     # wider or unsigned words: the golden vectors' intermediate stages and ADC codes
     "ci32_le": (np.dtype("<i4"), 2),
     "cu16_le": (np.dtype("<u2"), 2),

@@ -66,14 +66,15 @@ class RecordingWriter:
         self.samples_written = 0
 
     def write(self, block: np.ndarray) -> None:
-        """Append samples: interleaved components for ``ci*``/``cu*``, complex for ``cf32_le``.
+        """Append samples: interleaved components for ``ci*``/``cu*``, complex for ``cf32_le``
+        and ``cf64_le``.
 
         Parameters
         ----------
         block : ndarray
             For an integer datatype: the components ``I0, Q0, I1, Q1, ...`` (any shape,
-            flattened in C order), already integers in range; for ``cf32_le``: complex
-            samples (stored as little-endian float32 pairs).
+            flattened in C order), already integers in range; for ``cf32_le`` (``cf64_le``):
+            complex samples (stored as little-endian float32 (float64) pairs).
 
         Notes
         -----
@@ -83,6 +84,8 @@ class RecordingWriter:
         """
         if self.datatype == "cf32_le":
             raw = np.ascontiguousarray(block, dtype=np.complex64).view(np.float32).astype("<f4")
+        elif self.datatype == "cf64_le":
+            raw = np.ascontiguousarray(block, dtype=np.complex128).view(np.float64).astype("<f8")
         else:
             raw = np.ascontiguousarray(block).astype(self._dtype)
         b = raw.tobytes()

@@ -9,7 +9,7 @@
 """
 
 from rings_payload.scenario.fields import FIELDS, REQUIRED, Field, check_table, check_value
-from rings_payload.scenario.load import default, default_text, load, loads
+from rings_payload.scenario.load import default, default_text, dumps, load, loads
 from rings_payload.scenario.model import TABLE_SECTIONS, Scenario, from_dict
 from rings_payload.scenario.receiver import firmware_config
 from rings_payload.scenario.sections import (
@@ -28,6 +28,7 @@ from rings_payload.scenario.sections import (
 __all__ = [
     "FIELDS", "REQUIRED", "SECTION_CLASSES", "TABLE_SECTIONS", "Clock", "FaultTable", "Field",
     "Link", "Noise", "Receiver", "Scenario", "Session", "Station", "Target", "Tone",
-    "check_table", "check_value", "default", "default_text", "firmware_config", "from_dict",
+    "check_table", "check_value", "default", "default_text", "dumps", "firmware_config",
+    "from_dict",
     "load", "loads",
 ]

@@ -97,3 +97,41 @@ def default() -> Scenario:
     True
     """
     return loads(default_text(), "<default scenario>")
+
+
+def dumps(scn: Scenario) -> str:
+    """The scenario as TOML text: every key with its value (defaults included, unset
+    optional floats left out), so that :func:`loads` of it gives the scenario again
+    (``truth.h5`` keeps it as ``scenario_toml``).
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    str
+        TOML: the single-table sections, then ``[[stations]]`` and ``[[tones]]``.
+    """
+    lines = []
+
+    def val(v):
+        """``v`` as a TOML value (booleans, quoted strings, ``repr`` of numbers)."""
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return repr(v)
+
+    d = scn.to_dict()
+    for sec in ("session", "target", "link", "receiver", "noise", "clock", "faults"):
+        lines.append(f"[{sec}]")
+        lines += [f"{k} = {val(v)}" for k, v in d[sec].items()]
+        lines.append("")
+    for sec in ("stations", "tones"):
+        for item in d[sec]:
+            lines.append(f"[[{sec}]]")
+            lines += [f"{k} = {val(v)}" for k, v in item.items()]
+            lines.append("")
+    return "\n".join(lines)
