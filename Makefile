@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 DEMO_OUT ?= demo-output
 
-.PHONY: demo test test-fast lint clean clean-cache
+.PHONY: demo test test-fast lint clean clean-cache gnuradio
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,7 +22,17 @@ $(VENV)/.installed-test: $(VENV)/.installed
 demo: $(VENV)/.installed
 	$(BIN)/rings demo --out $(DEMO_OUT) --force
 
-test: $(VENV)/.installed-test
+# GNU Radio 3.10 stands in for a receiver nobody here wrote (tests/recording/test_foreign.py);
+# its Python bindings are Debian's, for /usr/bin/python3.  Installed where apt is at hand (root
+# on CI); elsewhere its tests skip, saying why.
+gnuradio:
+	@/usr/bin/python3 -c "import gnuradio" 2>/dev/null || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	      --no-install-recommends gnuradio >/dev/null) || echo "gnuradio: apt-get failed; its tests will skip"; \
+	  else echo "gnuradio: not installed (apt-get install gnuradio, as root); its tests will skip"; fi; }
+
+test: $(VENV)/.installed-test gnuradio
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 

@@ -7,6 +7,9 @@ import pytest
 from rings_payload import scenario
 from rings_payload.emulator.session import generate
 
+#: run by /usr/bin/python3 (GNU Radio's interpreter), not collected: no project imports
+collect_ignore = ["recording/gr_channelise.py"]
+
 
 def short(sc=None, **sections):
     """The default scenario shortened to 10 s (plus any section updates)."""

@@ -248,3 +248,31 @@ def export_vdif_cmd(inputs, out, bits, force):
         for c in s["conversion"]))
 
 
+@main.command("import")
+@click.argument("description", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--stimulus", "stimulus_meta", required=True,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="the station's rings stimulus (.sigmf-meta) the receiver digitised")
+@click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path))
+@click.option("--force", is_flag=True, help="overwrite existing outputs")
+def import_cmd(description, stimulus_meta, out, force):
+    """Turn the channels a foreign receiver made from a stimulus into recordings.
+
+    \f
+    Parameters
+    ----------
+    description : Path
+        The receiver description (TOML: ``[receiver]``, ``[[channels]]``;
+        :mod:`rings_payload.recording.foreign`).
+    stimulus_meta : Path
+        ``--stimulus``: the stimulus the receiver digitised.
+    out : Path
+        ``--out``: the output folder.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    """
+    from rings_payload.recording.foreign import import_channels
+
+    for p in import_channels(description, stimulus_meta, out, force=force):
+        click.echo(f"wrote {p}")
+

@@ -184,6 +184,8 @@ def _write_station(model: SessionModel, j: int, out_dir: Path, fmt: str, force: 
     sky, _ = station_input(model, j, plan, snr)
     sigma = input_rms(plan, bool(scn.noise.thermal), snr)
     scale = scale_for(sigma, fmt)
+    # where each tone sits relative to the LO at mid-session (predicted Doppler)
+    rate_mid = float(model.predicts[j](np.array([0.5 * scn.duration_s]), deriv=1)[0])
     w = RecordingWriter(out_dir / stimulus_base(scn, j), fmt, force)
     block = scn.receiver.block_samples * D
     clipped = 0
@@ -220,7 +222,8 @@ def _write_station(model: SessionModel, j: int, out_dir: Path, fmt: str, force: 
                 "units": "file value = scale_per_unit x analog value; analog unit: tone k has "
                          "amplitude sqrt(SNR_k per channel sample), thermal noise variance "
                          "decimation per complex sample",
-                "tones": [{"name": t.name, "freq_hz": t.freq_hz, "if_hz": plan.if_hz[k]}
+                "tones": [{"name": t.name, "freq_hz": t.freq_hz, "if_hz": plan.if_hz[k],
+                           "offset_mid_hz": plan.if_hz[k] - t.freq_hz * rate_mid}
                           for k, t in enumerate(scn.tones)],
                 "sample_time_convention": "sample n at station time start_s + n / "
                                           "core:sample_rate"},

@@ -1,0 +1,247 @@
+"""``rings import``: channels a foreign receiver made from a stimulus, as recordings ``rings
+correlate`` accepts.
+
+A receiver nobody here wrote (a GNU Radio flowgraph, an SDR's DDC) digitised a ``rings
+stimulus`` file and wrote one channel per tone.  Its description (TOML, SI units)::
+
+    [receiver]
+    name = "gnuradio-freq-xlating"     # free text, kept in the meta
+    input_rate_hz = 128000.0           # must equal the stimulus' core:sample_rate
+    [[channels]]
+    tone = "carrier"                   # a tone of the stimulus (rings:stimulus.tones)
+    capture = "west_carrier.cf32"      # a raw file (datatype then required) or a .sigmf-meta
+    datatype = "cf32_le"
+    center_offset_hz = 50000.0         # the frequency shifted to 0 Hz, relative to the LO
+                                       # (the one the receiver really applies: see below)
+    decimation = 16
+    group_delay_input_samples = 143.0  # the channel filter's group delay, input samples
+    first_output_input_index = 0       # the stimulus sample at which output 0 was taken
+    noise_variance_ratio = 0.88        # optional: D sum h^2 / (sum h)^2 of the channel filter
+                                       # (its output noise over the white equivalent at DC;
+                                       # the correlator's formal sigma uses it; default 1)
+
+Convention (GNU Radio's ``freq_xlating_fir_filter_ccc``): output ``m`` is
+``y[m] = e^{jc} sum_k h[k] x[mD + n0 - k] exp(-2 pi j f_c (mD + n0 - k) / f_s)``, a filtered
+copy of the rotated input centred on input index ``mD + n0 - g`` (``g`` the group delay), so
+the recording's sample ``m`` is at station time ``start_s + m D / f_s`` with
+``start_s = t_0 + (n0 - g) / f_s`` (``t_0`` the stimulus' ``start_s``).  The constant is
+``c = -2 pi f_c g / f_s`` (measured against GNU Radio 3.10, tests/recording): the block's
+rotator is at phase 0 on output 0, so the phase removed from output ``m`` is
+``f_c m D / f_s``.  As ``c`` depends on ``f_c``, which differs between stations (each has
+its own LO and Doppler), it does not cancel and is modelled: the phase the receiver removed
+is that of a fixed-frequency NCO at phase 0 on the recording's first sample, written in the
+``rings:nco`` quadratic form with the payload's convention (``psi = applied phase -
+if_hz T``)::
+
+    psi(T) = f_c (T - start_s) - f_IF T,   f_IF = tone frequency - LO
+
+``center_offset_hz`` must be the frequency the receiver really shifts: GNU Radio 3.10 computes
+the block's per-output phase increment in float32 (``-float32(2 pi f_c / f_s) D``), a few
+mHz from ``f_c`` at 50 kHz, which over seconds is tenths of a radian and tens of ns of delay.
+
+The samples are copied unchanged; the ``rings`` extension is filled from the stimulus (the
+ground's orbit and target knowledge, the epoch, the 1PPS latches) and the description.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from rings_payload.errors import RecordingError, ScenarioError
+from rings_payload.geometry.timebase import format_utc, parse_utc
+from rings_payload.recording import extension
+from rings_payload.recording.collection import write_collection
+from rings_payload.recording.format import DATATYPES, paths_for
+from rings_payload.recording.reader import check_schema, load_meta, verify_sha512
+from rings_payload.recording.writer import RecordingWriter
+from rings_payload.util.atomic import refuse_existing
+
+#: the keys of ``[receiver]`` and of each ``[[channels]]`` entry: (key, type, required)
+RECEIVER_KEYS = (("name", str, True), ("input_rate_hz", float, True))
+CHANNEL_KEYS = (("tone", str, True), ("capture", str, True), ("datatype", str, False),
+                ("center_offset_hz", float, True), ("decimation", int, True),
+                ("group_delay_input_samples", float, True),
+                ("first_output_input_index", int, False), ("noise_variance_ratio", float, False))
+COPY_SAMPLES = 1 << 20  # samples copied per block
+
+
+def _table(raw, keys, where: str) -> dict:
+    """A description table checked against ``keys``: one-line errors naming the key."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{where}: expected a table")
+    names = [k for k, _, _ in keys]
+    for k in raw:
+        if k not in names:
+            raise ScenarioError(f"{where}.{k}: unknown key; accepted keys: {', '.join(names)}")
+    out = {}
+    for k, typ, required in keys:
+        if k not in raw:
+            if required:
+                raise ScenarioError(f"{where}.{k}: missing; required")
+            continue
+        v = raw[k]
+        ok = (isinstance(v, typ) and not isinstance(v, bool)) or (
+            typ is float and isinstance(v, int) and not isinstance(v, bool))
+        if not ok or (typ is float and not math.isfinite(v)):
+            kind = {int: "an integer", float: "a number", str: "a string"}[typ]
+            raise ScenarioError(f"{where}.{k} = {v!r}: accepted: {kind}")
+        out[k] = float(v) if typ is float else v
+    return out
+
+
+def load_description(path: Path) -> tuple[dict, list[dict]]:
+    """The receiver description: ``[receiver]`` and its ``[[channels]]``, checked."""
+    try:
+        raw = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError as e:
+        raise ScenarioError(f"{path}: no such receiver description") from e
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ScenarioError(f"{path}: not readable TOML: {e}") from e
+    unknown = set(raw) - {"receiver", "channels"}
+    if unknown:
+        raise ScenarioError(f"{path}: unknown table(s) {sorted(unknown)}; accepted: receiver, "
+                            "channels")
+    rx = _table(raw.get("receiver", {}), RECEIVER_KEYS, f"{path}: [receiver]")
+    chans = raw.get("channels", [])
+    if not isinstance(chans, list) or not chans:
+        raise ScenarioError(f"{path}: [[channels]]: none given; accepted: at least one")
+    out = [_table(c, CHANNEL_KEYS, f"{path}: [[channels]][{i}]") for i, c in enumerate(chans)]
+    for i, c in enumerate(out):
+        if c["decimation"] < 1:
+            raise ScenarioError(f"{path}: [[channels]][{i}].decimation = {c['decimation']}: "
+                                "accepted: >= 1")
+    return rx, out
+
+
+def _capture(c: dict, base: Path, where: str) -> tuple[Path, str]:
+    """The data file and datatype of a channel's capture (raw or SigMF)."""
+    p = Path(c["capture"])
+    p = p if p.is_absolute() else base / p
+    if p.name.endswith(".sigmf-meta"):
+        meta = load_meta(p)
+        check_schema(meta, p)
+        data = Path(str(p)[: -len(".sigmf-meta")] + ".sigmf-data")
+        if "core:sha512" in meta["global"]:
+            verify_sha512(data, meta["global"]["core:sha512"], p)
+        return data, meta["global"]["core:datatype"]
+    dt = c.get("datatype")
+    if dt not in DATATYPES:
+        raise ScenarioError(f"{where}.datatype = {dt!r}: a raw capture needs its datatype; "
+                            f"accepted: {', '.join(DATATYPES)}")
+    if not p.is_file():
+        raise RecordingError(f"{p}: no such capture file (named by {where}.capture)")
+    return p, dt
+
+
+def import_channels(description: str | Path, stimulus_meta: str | Path, out_dir: str | Path,
+                    force: bool = False) -> list[Path]:
+    """Turn a foreign receiver's channels into recordings (module docstring).
+
+    Parameters
+    ----------
+    description : str or Path
+        The receiver description (TOML); relative capture paths are relative to it.
+    stimulus_meta : str or Path
+        The ``.sigmf-meta`` of the station's ``rings stimulus`` the receiver digitised.
+    out_dir : str or Path
+        Output folder (created if missing); existing outputs refused unless ``force``.
+    force : bool
+        Overwrite existing outputs.
+
+    Returns
+    -------
+    list of Path
+        The recordings' ``.sigmf-meta`` files, then the station's collection.
+
+    Raises
+    ------
+    ScenarioError
+        The description is malformed or names a tone the stimulus does not have.
+    RecordingError
+        The stimulus or a capture is unreadable, or the rates disagree.
+    """
+    description, stimulus_meta, out_dir = Path(description), Path(stimulus_meta), Path(out_dir)
+    rx, chans = load_description(description)
+    meta = load_meta(stimulus_meta)
+    check_schema(meta, stimulus_meta)
+    g = meta["global"]
+    st = g.get("rings:stimulus")
+    if not isinstance(st, dict) or any(k not in st for k in extension.STIMULUS_KEYS):
+        raise RecordingError(f"{stimulus_meta}: not a rings stimulus (rings:stimulus missing "
+                             "or incomplete)")
+    fs = float(g["core:sample_rate"])
+    if rx["input_rate_hz"] != fs:
+        raise ScenarioError(f"{description}: [receiver].input_rate_hz = {rx['input_rate_hz']!r}; "
+                            f"accepted: {fs!r} (the stimulus' core:sample_rate)")
+    tones = {t["name"]: (k, t) for k, t in enumerate(st["tones"])}
+    t0 = float(g["rings:time"]["start_s"])
+    epoch = parse_utc(g["rings:time"]["epoch_utc"], f"{stimulus_meta}: rings:time.epoch_utc")
+    stem = f"{g['rings:session']}_{g['rings:station_id']}"
+    bases = [out_dir / f"{stem}_{c['tone']}" for c in chans]
+    coll_path = out_dir / f"{stem}.sigmf-collection"
+    refuse_existing([p for b in bases for p in paths_for(b)] + [coll_path], force)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metas = []
+    for i, (c, base) in enumerate(zip(chans, bases, strict=True)):
+        where = f"{description}: [[channels]][{i}]"
+        if c["tone"] not in tones:
+            raise ScenarioError(f"{where}.tone = {c['tone']!r}: not a tone of the stimulus; "
+                                f"accepted: {', '.join(repr(t) for t in tones)}")
+        k, tone = tones[c["tone"]]
+        data, dt = _capture(c, description.parent, where)
+        D, gd, n0 = c["decimation"], c["group_delay_input_samples"], \
+            c.get("first_output_input_index", 0)
+        start_s = t0 + (n0 - gd) / fs
+        f_c, f_if = c["center_offset_hz"], float(tone["if_hz"])
+        nco = {"model": "phase-continuous piecewise quadratic, cycles",
+               "convention": "recorded = input * exp(-2j*pi*psi(T)); psi = p0 + p1 u + p2 u^2, "
+                             "u = T - (t0_s + i*update_s), i = floor((T - t0_s)/update_s); "
+                             "a fixed-frequency NCO at phase 0 on output 0: psi = "
+                             "center_offset_hz (T - t0_s) - if_hz T",
+               "t0_s": start_s, "update_s": 1e9, "p0_cycles": [(-f_if * start_s) % 1.0],
+               "p1_hz": [f_c - f_if], "p2_hz_per_s": [0.0]}
+        w = RecordingWriter(base, dt, force)
+        try:
+            comp, nc = DATATYPES[dt]
+            with open(data, "rb") as fh:
+                while True:
+                    r = np.fromfile(fh, dtype=comp, count=nc * COPY_SAMPLES)
+                    if r.size == 0:
+                        break
+                    w.write(r.view(np.complex64) if dt == "cf32_le" else
+                            r.view(np.complex128) if dt == "cf64_le" else r)
+            glob = {
+                "core:sample_rate": fs / D,
+                "core:recorder": f"{rx['name']} (imported by rings import)",
+                "core:description": f"channel {c['tone']} of {stimulus_meta.name} through "
+                                    f"{rx['name']}",
+                "core:extensions": [extension.DECLARATION],
+                "rings:session": g["rings:session"], "rings:station_id": g["rings:station_id"],
+                "rings:station_index": g["rings:station_index"],
+                "rings:tone_name": c["tone"], "rings:tone_index": k,
+                "rings:sky_freq_hz": float(tone["freq_hz"]),
+                "rings:time": {**g["rings:time"], "start_s": start_s},
+                "rings:receiver": {"model": "foreign", "name": rx["name"], "input_rate_hz": fs,
+                                   "decimation": D, "output_bits": 8 * comp.itemsize,
+                                   "center_offset_hz": f_c, "group_delay_input_samples": gd,
+                                   "first_output_input_index": n0,
+                                   "noise_variance_ratio": c.get("noise_variance_ratio", 1.0),
+                                   "lo_freq_hz": st["lo_freq_hz"], "if_hz": f_if},
+                "rings:nco": nco,
+                "rings:ephemeris": g["rings:ephemeris"],
+                "rings:target_apriori": g["rings:target_apriori"],
+            }
+            cap = [{"core:sample_start": 0, "core:global_index": 0,
+                    "core:datetime": format_utc(epoch, start_s),
+                    "core:frequency": float(st["lo_freq_hz"]) + f_c}]
+            metas.append(w.finish(glob, cap, []))
+        except BaseException:
+            w.abort()
+            raise
+    metas.append(write_collection(coll_path, metas, f"{stem}: {len(metas)} channels from "
+                                  f"{rx['name']}", force=force))
+    return metas
