@@ -32,6 +32,8 @@ import numpy as np
 
 from firmware_model.adc import efficiency
 from firmware_model.nco import NcoSchedule
+from firmware_model.params import walk
+from firmware_model.receiver import FirmwareConfig
 from rings_payload import __version__
 from rings_payload.emulator.payload import scale_counts_per_unit, settled_receiver
 from rings_payload.errors import RecordingError, ScenarioError
@@ -50,11 +52,18 @@ CHANNEL_FIELDS = (
           doc="channel centre relative to the input's core:frequency"),
     Field("drift_hz_per_s", "float", 0.0, -1e9, 1e9, doc="linear frequency ramp"),
 )
+#: the scenario [receiver] keys rings receive uses: the firmware chain's parameters (but the
+#: timestamp unit's: no latches here), the NCO update interval, the output and its AGC, the
+#: block size, and channel_rate_hz (checked against the input's rate when given)
+RECEIVE_KEYS = ("model", "channel_rate_hz", "nco_update_s", "output_datatype", "block_samples",
+                *(p.key for _, p in walk(FirmwareConfig)
+                  if p.key not in (None, "timestamp_frac_bits", "output_datatype")))
+RECEIVER_KEYS = tuple(f.key for f in FIELDS["receiver"])
 INPUT_SCALE = {"ci16_le": 2.0**-15, "ci8": 2.0**-7, "cf32_le": 1.0, "ci32_le": 2.0**-31,
                "cu16_le": None}
 
 
-def load_config(path: Path) -> tuple[Receiver, list[dict]]:
+def load_config(path: Path) -> tuple[Receiver, list[dict], frozenset]:
     """Read a receiver configuration file (``RX.toml``, module docstring).
 
     Parameters
@@ -70,12 +79,16 @@ def load_config(path: Path) -> tuple[Receiver, list[dict]]:
     channels : list of dict
         Its ``[[channels]]``, checked against :data:`CHANNEL_FIELDS`: ``name``,
         ``offset_hz``, ``drift_hz_per_s``.
+    given : frozenset
+        The ``[receiver]`` keys the file sets (``channel_rate_hz``, when set, is checked
+        against the input's rate).
 
     Raises
     ------
     ScenarioError
         The file is missing or not TOML, has a table besides ``receiver`` and
-        ``channels``, a bad ``[receiver]`` value, no channel, a bad channel value, or two
+        ``channels``, a ``[receiver]`` key ``rings receive`` does not use
+        (:data:`RECEIVE_KEYS`), a bad ``[receiver]`` value, no channel, a bad channel value, or two
         channels of one name.
     """
     try:
@@ -89,8 +102,16 @@ def load_config(path: Path) -> tuple[Receiver, list[dict]]:
         raise ScenarioError(f"{path}: unknown table(s) {sorted(unknown)}; accepted: receiver, "
                             "channels")
     rx_raw = dict(raw.get("receiver", {}))
+    if not isinstance(rx_raw, dict):
+        raise ScenarioError(f"{path}: [receiver]: expected a table")
+    unused = [k for k in rx_raw if k not in RECEIVE_KEYS and k in RECEIVER_KEYS]
+    if unused:
+        raise ScenarioError(f"{path}: [receiver].{unused[0]}: not used by rings receive (no "
+                            "tuning, timestamps, frames or downlink here); accepted keys: "
+                            + ", ".join(RECEIVE_KEYS))
     rx_raw.setdefault("model", "firmware")
     rx = Receiver(**check_table("receiver", FIELDS["receiver"], rx_raw, f"{path}: [receiver]"))
+    given = frozenset(raw.get("receiver", {}))
     if rx.model != "firmware":
         raise ScenarioError(f"{path}: [receiver].model = {rx.model!r}; accepted: firmware")
     chans = raw.get("channels", [])
@@ -101,7 +122,7 @@ def load_config(path: Path) -> tuple[Receiver, list[dict]]:
         out.append(check_table("channels", CHANNEL_FIELDS, c, f"{path}: [[channels]][{i}]"))
     if len({c["name"] for c in out}) != len(out):
         raise ScenarioError(f"{path}: [[channels]]: names must be unique")
-    return rx, out
+    return rx, out, given
 
 
 def _open_input(meta_path: Path) -> tuple[dict, Path, np.ndarray]:
@@ -182,12 +203,17 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     meta_path, out_dir = Path(meta_path), Path(out_dir)
     if not meta_path.name.endswith(".sigmf-meta"):
         raise RecordingError(f"{meta_path}: not a .sigmf-meta file")
-    rx, chans = load_config(Path(config_path))
+    rx, chans, given = load_config(Path(config_path))
     meta, data_path, raw = _open_input(meta_path)
     fs, f_c, t_start = _input_timing(meta, meta_path)
     cfg = firmware_config(rx)
     D = cfg.decimation
-    n_in = raw.size // 2
+    if "channel_rate_hz" in given and abs(rx.channel_rate_hz * D - fs) > 1e-9 * fs:
+        raise ScenarioError(f"{config_path}: [receiver].channel_rate_hz = {rx.channel_rate_hz!r}: "
+                            f"the input's core:sample_rate {fs:g} Hz over the decimation {D} "
+                            f"gives {fs / D:g} Hz; accepted: {fs / D:g} (or leave it out)")
+    runs = _runs(meta, meta_path, raw.size // 2, fs)
+    n_in = runs[-1][1] + runs[-1][2]  # stream samples, gaps included
     n_out = n_in // D - cfg.first_output
     if n_out < 1:
         raise RecordingError(f"{data_path}: {n_in} samples give no output after the filters "
@@ -196,7 +222,7 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     base = [out_dir / f"{meta_path.name[: -len('.sigmf-meta')]}_{c['name']}" for c in chans]
     refuse_existing([p for b in base for p in paths_for(b)], force)
     out_dir.mkdir(parents=True, exist_ok=True)
-    block = _InputBlocks(raw, INPUT_SCALE[meta["global"]["core:datatype"]], data_path)
+    block = _InputBlocks(raw, INPUT_SCALE[meta["global"]["core:datatype"]], data_path, runs)
 
     head = block(0, min(n_in, AGC_SAMPLES))
     rms = math.sqrt(float(np.mean(head.real**2 + head.imag**2)) / 2.0) if head.size else 0.0
@@ -206,11 +232,14 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     writers = [RecordingWriter(b, rx.output_datatype, force) for b in base]
     step = rx.block_samples * D
     need = (cfg.first_output + n_out) * D
+    lost = _lost_outputs(cfg, taps, runs, n_in)
+    masker = _Masker(lost)
     try:
         for i0 in range(0, need, step):
             outs = rcv.process(block(i0, min(step, need - i0)))
+            keep = masker.keep(outs[0].size // 2)
             for w, o in zip(writers, outs, strict=True):
-                w.write(o)
+                w.write(o.reshape(-1, 2)[keep].ravel() if keep is not None else o)
             if progress:
                 progress(min(step, need - i0))
         start_s = (cfg.first_output * D + cfg.centre_offset_samples) / fs
@@ -232,10 +261,15 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
                              **counters["channels"][k]}}
             glob = _channel_global(meta_path, station, k, c, fs / D, f_c, t_start, start_s,
                                    receiver, IntegerNcoModel(schedules[k], fs, 0.0, 0.0))
-            cap = [{"core:sample_start": 0, "core:global_index": 0,
-                    "core:datetime": format_utc(t_start, start_s),
-                    "core:frequency": f_c + c["offset_hz"]}]
-            paths.append(w.finish(glob, cap, []))
+            cap = [{"core:sample_start": s0, "core:global_index": m,
+                    "core:datetime": format_utc(t_start, start_s + m * D / fs),
+                    "core:frequency": f_c + c["offset_hz"]}
+                   for s0, m, _ in (masker.runs or [(0, 0, 0)])]
+            ann = [{"core:sample_start": s0, "core:sample_count": 0, "core:label": "data loss",
+                    "core:comment": f"{gap} channel sample(s) lost before this sample: the "
+                                    "input had a gap (a capture's core:global_index jump)"}
+                   for s0, _, gap in masker.runs if gap]
+            paths.append(w.finish(glob, cap, ann))
         return paths
     except BaseException:
         for w in writers:
@@ -288,21 +322,119 @@ def _channel_schedules(cfg, rx: Receiver, chans: list[dict], fs: float, n_in: in
 
 
 class _InputBlocks:
-    """Blocks of the input as analog values: interleaved components times the datatype's
-    :data:`INPUT_SCALE`, refused where a sample is not finite."""
+    """Blocks of the input stream as analog values: interleaved components times the
+    datatype's :data:`INPUT_SCALE`, zeros where the captures leave a gap, refused where a
+    sample is not finite."""
 
-    def __init__(self, raw: np.ndarray, scale: float, data_path: Path):
-        self.raw, self.scale, self.data_path = raw, scale, data_path
+    def __init__(self, raw: np.ndarray, scale: float, data_path: Path, runs):
+        self.raw, self.scale, self.data_path, self.runs = raw, scale, data_path, runs
 
     def __call__(self, i0: int, count: int) -> np.ndarray:
-        """Input samples ``i0 .. i0+count-1``, complex128."""
-        r = np.asarray(self.raw[2 * i0: 2 * (i0 + count)], dtype=np.float64) * self.scale
-        x = r[0::2] + 1j * r[1::2]
+        """Stream samples ``i0 .. i0+count-1`` (stream index = global index minus the first
+        capture's), complex128."""
+        x = np.zeros(count, dtype=np.complex128)
+        for f0, g0, n in self.runs:
+            a, b = max(i0, g0), min(i0 + count, g0 + n)
+            if a >= b:
+                continue
+            r = np.asarray(self.raw[2 * (f0 + a - g0): 2 * (f0 + b - g0)],
+                           dtype=np.float64) * self.scale
+            x[a - i0: b - i0] = r[0::2] + 1j * r[1::2]
         if not np.all(np.isfinite(x)):
             bad = int(np.argmax(~np.isfinite(x)))
             raise RecordingError(f"{self.data_path}: non-finite sample at index {i0 + bad}; "
                                  "accepted: finite values")
         return x
+
+
+def _runs(meta: dict, meta_path: Path, n_file: int, fs: float) -> list[tuple[int, int, int]]:
+    """The input's captures as runs ``(file sample, stream index, count)`` (stream index =
+    ``core:global_index`` minus the first capture's); refused: a frequency step, a
+    ``core:datetime`` off the first capture's time grid, overlapping or unordered captures."""
+    caps = meta.get("captures") or [{}]
+    g_first = int(caps[0].get("core:global_index", caps[0].get("core:sample_start", 0)))
+    f_first = caps[0].get("core:frequency")
+    t_first = caps[0].get("core:datetime")
+    runs, end = [], 0
+    for i, c in enumerate(caps):
+        s0 = int(c.get("core:sample_start", 0))
+        s1 = int(caps[i + 1].get("core:sample_start", n_file)) if i + 1 < len(caps) else n_file
+        g = int(c.get("core:global_index", s0)) - g_first
+        where = f"{meta_path}: captures[{i}]"
+        if i and c.get("core:frequency", f_first) != f_first:
+            raise RecordingError(f"{where}.core:frequency = {c['core:frequency']!r}: a frequency "
+                                 f"step from {f_first!r}; accepted: one frequency per input "
+                                 "(split the capture at the step)")
+        if i and "core:datetime" in c and t_first is not None:
+            t0 = parse_utc(t_first, f"{meta_path}: captures[0].core:datetime")
+            ti = parse_utc(c["core:datetime"], f"{where}.core:datetime")
+            dt_s = float((ti - t0) / np.timedelta64(1, "ns")) * 1e-9
+            if abs(dt_s * fs - g) > 0.5:
+                raise RecordingError(
+                    f"{where}.core:datetime = {c['core:datetime']}: {dt_s:.9f} s after the "
+                    f"first capture, but core:global_index says {g / fs:.9f} s; accepted: "
+                    "datetimes on the first capture's sample grid")
+        if g < end or s1 < s0:
+            raise RecordingError(f"{where}.core:global_index = {g + g_first}: overlaps or "
+                                 f"precedes earlier samples; accepted: >= {end + g_first}")
+        if s1 > s0:
+            runs.append((s0, g, s1 - s0))
+            end = g + s1 - s0
+    if not runs:
+        raise RecordingError(f"{meta_path}: no samples; accepted: a non-empty capture")
+    return runs
+
+
+def _lost_outputs(cfg, taps, runs, n_in: int) -> list[tuple[int, int]]:
+    """Recorded samples ``[m_a, m_b)`` whose input window touches a gap between the runs:
+    recorded sample ``m`` is chain output ``k = k0 + m``, which sums stream samples
+    ``n_k - len(h) + 1 .. n_k`` with ``n_k = k D + (D_f - 1) R + R - 1``
+    (:meth:`firmware_model.receiver.FirmwareConfig.impulse_response`)."""
+    D, R, Df = cfg.decimation, cfg.cic.ratio, cfg.fir.decimation
+    span = cfg.impulse_response(taps).size
+    c = (Df - 1) * R + R - 1
+    gaps, end = [], 0
+    for _, g, n in runs:
+        if g > end:
+            gaps.append((end, g))
+        end = g + n
+    out = []
+    for a, b in gaps:  # stream samples [a, b) missing
+        m_a = max(0, -(-(a - c) // D) - cfg.first_output)
+        m_b = (b - 1 + span - 1 - c) // D - cfg.first_output + 1
+        if m_b > m_a:
+            out.append((m_a, m_b))
+    return out
+
+
+class _Masker:
+    """Which recorded samples to keep, block by block, and the output's runs
+    ``(file sample, recorded index, samples lost before it)``: each gap starts a capture."""
+
+    def __init__(self, lost: list[tuple[int, int]]):
+        self.lost, self.m, self.written = lost, 0, 0
+        self.runs: list[tuple[int, int, int]] = []
+        self._last: int | None = None  # recorded index of the last sample kept
+
+    def keep(self, count: int) -> np.ndarray | None:
+        """The mask of the next ``count`` recorded samples (None: keep all)."""
+        m = np.arange(self.m, self.m + count)
+        bad = np.zeros(count, dtype=bool)
+        for a, b in self.lost:
+            bad |= (m >= a) & (m < b)
+        kept = m[~bad]
+        if kept.size:
+            if self._last is None:  # the first sample kept opens the first capture
+                self.runs.append((self.written, int(kept[0]), int(kept[0])))
+                self._last = int(kept[0]) - 1
+            prev = np.concatenate([[self._last], kept[:-1]])
+            for i in np.flatnonzero(kept != prev + 1):
+                self.runs.append((self.written + int(i), int(kept[i]),
+                                  int(kept[i] - prev[i] - 1)))
+            self._last = int(kept[-1])
+        self.m += count
+        self.written += int(kept.size)
+        return None if not bad.any() else ~bad
 
 
 def _channel_global(meta_path: Path, station: str, k: int, c: dict, fs_ch: float, f_c: float,

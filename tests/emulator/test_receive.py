@@ -126,3 +126,94 @@ def test_receive_refuses_to_overwrite_and_names_bad_config(capture, tmp_path):
         assert r.exit_code == 2 and needle in r.output, (needle, r.output)
         assert len(r.output.strip().splitlines()) == 1
         assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())
+
+
+def _cut(meta_path, out_base, start: int, length: int, **second):
+    """A copy of a ci16 capture with samples ``[start, start + length)`` removed and a second
+    capture after the cut (``core:global_index`` jumps by ``length`` unless ``second`` says
+    otherwise), as an SDR that lost samples writes it."""
+    d = json.loads(meta_path.read_text())
+    iq = np.fromfile(meta_path.with_name(meta_path.name.replace(".sigmf-meta", ".sigmf-data")),
+                     dtype="<i2")
+    kept = np.concatenate([iq[: 2 * start], iq[2 * (start + length):]])
+    data = out_base.with_name(out_base.name + ".sigmf-data")
+    kept.tofile(data)
+    d["global"]["core:sha512"] = hashlib.sha512(data.read_bytes()).hexdigest()
+    cap2 = {"core:sample_start": start, "core:global_index": start + length, **second}
+    d["captures"] = [d["captures"][0], cap2]
+    out = out_base.with_name(out_base.name + ".sigmf-meta")
+    out.write_text(json.dumps(d))
+    return out
+
+
+def test_a_gap_between_captures_is_masked_and_annotated_and_the_rest_is_exact(tmp_path):
+    """Samples lost between captures: the recorded samples whose input window touches the
+    gap are left out (a new capture, its core:global_index jumping, and a 'data loss'
+    annotation); every other recorded sample is bit for bit what the gap-free capture gives,
+    since each output depends only on the input samples of its window."""
+    meta = _sdr_capture(tmp_path / "full", noise=True)
+    cfg = tmp_path / "rx.toml"
+    cfg.write_text(RX_TOML.format(offset=OFFSET_HZ))
+    gapped = _cut(meta, tmp_path / "gap", 300_000, 20_000)
+    run = CliRunner().invoke
+    for m, o in ((meta, "o_full"), (gapped, "o_gap")):
+        r = run(main, ["receive", str(m), "--config", str(cfg), "--out", str(tmp_path / o),
+                       "--quiet"])
+        assert r.exit_code == 0, r.output
+    full = np.fromfile(tmp_path / "o_full" / "full_tone.sigmf-data", "<i2").reshape(-1, 2)
+    gm = json.loads((tmp_path / "o_gap" / "gap_tone.sigmf-meta").read_text())
+    part = np.fromfile(tmp_path / "o_gap" / "gap_tone.sigmf-data", "<i2").reshape(-1, 2)
+    caps = gm["captures"]
+    assert len(caps) == 2 and caps[0]["core:global_index"] == 0
+    (loss,) = [a for a in gm["annotations"] if a["core:label"] == "data loss"]
+    assert loss["core:sample_start"] == caps[1]["core:sample_start"]
+    n_first, g2 = caps[1]["core:sample_start"], caps[1]["core:global_index"]
+    lost = g2 - n_first
+    # the gap is 20 000 input samples = 156.25 channel samples; the filters' window (CIC and
+    # FIR, ~40 channel samples) widens it, never by more than a window on either side
+    assert 20_000 / 128 <= lost <= 20_000 / 128 + 2 * 64
+    assert np.array_equal(part[:n_first], full[:n_first])
+    n_tail = part.shape[0] - n_first
+    assert np.array_equal(part[n_first:], full[g2: g2 + n_tail])
+    # the time stamps follow the stream: capture 2 starts g2 channel samples after capture 1
+    from rings_payload.geometry.timebase import parse_utc
+    dt = parse_utc(caps[1]["core:datetime"], "c1") - parse_utc(caps[0]["core:datetime"], "c0")
+    assert float(dt / np.timedelta64(1, "ns")) * 1e-9 == pytest.approx(g2 * 128 / FS_HZ,
+                                                                       abs=1e-9)
+
+
+def test_captures_that_cannot_be_honoured_and_keys_that_do_nothing_are_refused(tmp_path):
+    meta = _sdr_capture(tmp_path / "full", noise=False, seconds=1.0)
+    cfg = tmp_path / "rx.toml"
+    cfg.write_text(RX_TOML.format(offset=OFFSET_HZ))
+    step = _cut(meta, tmp_path / "step", 100_000, 0, **{"core:frequency": 8.5e9})
+    late = _cut(meta, tmp_path / "late", 100_000, 0,
+                **{"core:datetime": "2026-12-14T00:00:01.000000Z"})
+    back = _cut(meta, tmp_path / "back", 100_000, -10)
+    rate = tmp_path / "rate.toml"
+    rate.write_text(RX_TOML.format(offset=OFFSET_HZ).replace(
+        "[receiver]\n", "[receiver]\nchannel_rate_hz = 1000.0\n"))
+    ok_rate = tmp_path / "ok_rate.toml"  # 256 kHz / (64 x 2): 2000 Hz, as declared
+    ok_rate.write_text(RX_TOML.format(offset=OFFSET_HZ).replace(
+        "[receiver]\n", "[receiver]\nchannel_rate_hz = 2000.0\n"))
+    unused = tmp_path / "unused.toml"
+    unused.write_text(RX_TOML.format(offset=OFFSET_HZ).replace(
+        "[receiver]\n", "[receiver]\nframe_samples = 250\n"))
+    run = CliRunner().invoke
+    for m, c, needle in [
+        (step, cfg, "captures[1].core:frequency = 8500000000.0: a frequency step"),
+        (late, cfg, "captures[1].core:datetime = 2026-12-14T00:00:01.000000Z"),
+        (back, cfg, "captures[1].core:global_index = 99990: overlaps"),
+        (meta, rate, "channel_rate_hz = 1000.0: the input's core:sample_rate 256000 Hz over "
+                     "the decimation 128 gives 2000 Hz; accepted: 2000"),
+        (meta, unused, "[receiver].frame_samples: not used by rings receive"),
+    ]:
+        r = run(main, ["receive", str(m), "--config", str(c), "--out", str(tmp_path / "x"),
+                       "--quiet"])
+        assert r.exit_code == 2, (needle, r.output)
+        assert needle in r.output and len(r.output.strip().splitlines()) == 1, r.output
+    r = run(main, ["receive", str(meta), "--config", str(ok_rate), "--out",
+                   str(tmp_path / "y"), "--quiet"])
+    assert r.exit_code == 0, r.output
+    g = json.loads((tmp_path / "y" / "full_tone.sigmf-meta").read_text())["global"]
+    assert g["core:sample_rate"] == 2000.0
