@@ -110,6 +110,13 @@ def setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
             raise RecordingError(f"{r.data_path}: no samples; accepted: a recording with data")
         t = sample_times(r, 0, 1)[0], sample_times(r, r.n_samples - 1, 1)[0]
         spans.append((float(t[0]), float(t[1]) + 1.0 / fs))
+    for r in (r0, r1):
+        for key in ("rings:ephemeris", "rings:target_apriori"):
+            if key not in r.glob:
+                raise RecordingError(
+                    f"{r.meta_path}: {key} missing: the correlator needs the ground's orbit "
+                    "and target knowledge (a rings receive --config recording has none; "
+                    "rings import fills them from a stimulus)")
     gm = GroundModel([r0.glob, r1.glob], min(s[0] for s in spans) - 2.0,
                      max(s[1] for s in spans) + 2.0)
     centre = 0.5 * (max(s[0] for s in spans) + min(s[1] for s in spans))

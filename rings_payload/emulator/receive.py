@@ -4,9 +4,9 @@ capture from a real SDR) taken at the ADC rate.
 Configuration (``RX.toml``)::
 
     [receiver]          # the firmware fields of a scenario's [receiver] table
-    adc_bits = 8        # (rings scenario default shows them all); channel_rate_hz is
-    cic_ratio = 64      # derived: input sample rate / (cic_ratio * fir_decimation)
-    ...
+    adc_bits = 8        # (RECEIVE_KEYS; a key rings receive does not use is refused);
+    cic_ratio = 64      # channel_rate_hz, when given, must equal the input's
+    ...                 # rate / (cic_ratio * fir_decimation)
     [[channels]]
     name = "carrier"
     offset_hz = 12500.0         # channel centre relative to the capture's core:frequency
@@ -19,7 +19,14 @@ emulator.  The input is read in blocks (memory-mapped), never modified.  Each ch
 written as a SigMF recording with the same ``rings:receiver``, ``rings:nco`` and
 ``rings:time`` fields the emulator writes (station time = the input's time; sample ``m`` is
 centred at ``start_s + m / f_channel``).  Orbit and a-priori target fields are not known
-here, so ``rings correlate`` cannot use these recordings without them.
+here, so ``rings correlate`` refuses these recordings (one line); the other commands that
+take recordings read them.
+
+Every capture of the input is honoured (:mod:`.capture`): a gap between captures
+(``core:global_index`` jumping) is zero-filled at the input and the recorded samples whose
+filter window touches it are left out, with a new capture and a ``data loss`` annotation;
+a frequency step between captures, a ``core:datetime`` off the first capture's sample grid
+and overlapping captures are refused.
 """
 
 from __future__ import annotations
@@ -35,9 +42,11 @@ from firmware_model.nco import NcoSchedule
 from firmware_model.params import walk
 from firmware_model.receiver import FirmwareConfig
 from rings_payload import __version__
+from rings_payload.emulator.capture import InputBlocks, Masker, capture_runs, lost_outputs
 from rings_payload.emulator.payload import scale_counts_per_unit, settled_receiver
 from rings_payload.errors import RecordingError, ScenarioError
 from rings_payload.geometry.timebase import format_utc, parse_utc
+from rings_payload.recording import extension
 from rings_payload.recording.format import DATATYPES, paths_for
 from rings_payload.recording.nco import IntegerNcoModel
 from rings_payload.recording.reader import check_schema, load_meta
@@ -212,7 +221,7 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
         raise ScenarioError(f"{config_path}: [receiver].channel_rate_hz = {rx.channel_rate_hz!r}: "
                             f"the input's core:sample_rate {fs:g} Hz over the decimation {D} "
                             f"gives {fs / D:g} Hz; accepted: {fs / D:g} (or leave it out)")
-    runs = _runs(meta, meta_path, raw.size // 2, fs)
+    runs = capture_runs(meta, meta_path, raw.size // 2, fs)
     n_in = runs[-1][1] + runs[-1][2]  # stream samples, gaps included
     n_out = n_in // D - cfg.first_output
     if n_out < 1:
@@ -222,7 +231,7 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     base = [out_dir / f"{meta_path.name[: -len('.sigmf-meta')]}_{c['name']}" for c in chans]
     refuse_existing([p for b in base for p in paths_for(b)], force)
     out_dir.mkdir(parents=True, exist_ok=True)
-    block = _InputBlocks(raw, INPUT_SCALE[meta["global"]["core:datatype"]], data_path, runs)
+    block = InputBlocks(raw, INPUT_SCALE[meta["global"]["core:datatype"]], data_path, runs)
 
     head = block(0, min(n_in, AGC_SAMPLES))
     rms = math.sqrt(float(np.mean(head.real**2 + head.imag**2)) / 2.0) if head.size else 0.0
@@ -232,8 +241,8 @@ def receive(meta_path: str | Path, config_path: str | Path, out_dir: str | Path,
     writers = [RecordingWriter(b, rx.output_datatype, force) for b in base]
     step = rx.block_samples * D
     need = (cfg.first_output + n_out) * D
-    lost = _lost_outputs(cfg, taps, runs, n_in)
-    masker = _Masker(lost)
+    lost = lost_outputs(cfg, taps, runs, n_in)
+    masker = Masker(lost)
     try:
         for i0 in range(0, need, step):
             outs = rcv.process(block(i0, min(step, need - i0)))
@@ -321,122 +330,6 @@ def _channel_schedules(cfg, rx: Receiver, chans: list[dict], fs: float, n_in: in
     return schedules
 
 
-class _InputBlocks:
-    """Blocks of the input stream as analog values: interleaved components times the
-    datatype's :data:`INPUT_SCALE`, zeros where the captures leave a gap, refused where a
-    sample is not finite."""
-
-    def __init__(self, raw: np.ndarray, scale: float, data_path: Path, runs):
-        self.raw, self.scale, self.data_path, self.runs = raw, scale, data_path, runs
-
-    def __call__(self, i0: int, count: int) -> np.ndarray:
-        """Stream samples ``i0 .. i0+count-1`` (stream index = global index minus the first
-        capture's), complex128."""
-        x = np.zeros(count, dtype=np.complex128)
-        for f0, g0, n in self.runs:
-            a, b = max(i0, g0), min(i0 + count, g0 + n)
-            if a >= b:
-                continue
-            r = np.asarray(self.raw[2 * (f0 + a - g0): 2 * (f0 + b - g0)],
-                           dtype=np.float64) * self.scale
-            x[a - i0: b - i0] = r[0::2] + 1j * r[1::2]
-        if not np.all(np.isfinite(x)):
-            bad = int(np.argmax(~np.isfinite(x)))
-            raise RecordingError(f"{self.data_path}: non-finite sample at index {i0 + bad}; "
-                                 "accepted: finite values")
-        return x
-
-
-def _runs(meta: dict, meta_path: Path, n_file: int, fs: float) -> list[tuple[int, int, int]]:
-    """The input's captures as runs ``(file sample, stream index, count)`` (stream index =
-    ``core:global_index`` minus the first capture's); refused: a frequency step, a
-    ``core:datetime`` off the first capture's time grid, overlapping or unordered captures."""
-    caps = meta.get("captures") or [{}]
-    g_first = int(caps[0].get("core:global_index", caps[0].get("core:sample_start", 0)))
-    f_first = caps[0].get("core:frequency")
-    t_first = caps[0].get("core:datetime")
-    runs, end = [], 0
-    for i, c in enumerate(caps):
-        s0 = int(c.get("core:sample_start", 0))
-        s1 = int(caps[i + 1].get("core:sample_start", n_file)) if i + 1 < len(caps) else n_file
-        g = int(c.get("core:global_index", s0)) - g_first
-        where = f"{meta_path}: captures[{i}]"
-        if i and c.get("core:frequency", f_first) != f_first:
-            raise RecordingError(f"{where}.core:frequency = {c['core:frequency']!r}: a frequency "
-                                 f"step from {f_first!r}; accepted: one frequency per input "
-                                 "(split the capture at the step)")
-        if i and "core:datetime" in c and t_first is not None:
-            t0 = parse_utc(t_first, f"{meta_path}: captures[0].core:datetime")
-            ti = parse_utc(c["core:datetime"], f"{where}.core:datetime")
-            dt_s = float((ti - t0) / np.timedelta64(1, "ns")) * 1e-9
-            if abs(dt_s * fs - g) > 0.5:
-                raise RecordingError(
-                    f"{where}.core:datetime = {c['core:datetime']}: {dt_s:.9f} s after the "
-                    f"first capture, but core:global_index says {g / fs:.9f} s; accepted: "
-                    "datetimes on the first capture's sample grid")
-        if g < end or s1 < s0:
-            raise RecordingError(f"{where}.core:global_index = {g + g_first}: overlaps or "
-                                 f"precedes earlier samples; accepted: >= {end + g_first}")
-        if s1 > s0:
-            runs.append((s0, g, s1 - s0))
-            end = g + s1 - s0
-    if not runs:
-        raise RecordingError(f"{meta_path}: no samples; accepted: a non-empty capture")
-    return runs
-
-
-def _lost_outputs(cfg, taps, runs, n_in: int) -> list[tuple[int, int]]:
-    """Recorded samples ``[m_a, m_b)`` whose input window touches a gap between the runs:
-    recorded sample ``m`` is chain output ``k = k0 + m``, which sums stream samples
-    ``n_k - len(h) + 1 .. n_k`` with ``n_k = k D + (D_f - 1) R + R - 1``
-    (:meth:`firmware_model.receiver.FirmwareConfig.impulse_response`)."""
-    D, R, Df = cfg.decimation, cfg.cic.ratio, cfg.fir.decimation
-    span = cfg.impulse_response(taps).size
-    c = (Df - 1) * R + R - 1
-    gaps, end = [], 0
-    for _, g, n in runs:
-        if g > end:
-            gaps.append((end, g))
-        end = g + n
-    out = []
-    for a, b in gaps:  # stream samples [a, b) missing
-        m_a = max(0, -(-(a - c) // D) - cfg.first_output)
-        m_b = (b - 1 + span - 1 - c) // D - cfg.first_output + 1
-        if m_b > m_a:
-            out.append((m_a, m_b))
-    return out
-
-
-class _Masker:
-    """Which recorded samples to keep, block by block, and the output's runs
-    ``(file sample, recorded index, samples lost before it)``: each gap starts a capture."""
-
-    def __init__(self, lost: list[tuple[int, int]]):
-        self.lost, self.m, self.written = lost, 0, 0
-        self.runs: list[tuple[int, int, int]] = []
-        self._last: int | None = None  # recorded index of the last sample kept
-
-    def keep(self, count: int) -> np.ndarray | None:
-        """The mask of the next ``count`` recorded samples (None: keep all)."""
-        m = np.arange(self.m, self.m + count)
-        bad = np.zeros(count, dtype=bool)
-        for a, b in self.lost:
-            bad |= (m >= a) & (m < b)
-        kept = m[~bad]
-        if kept.size:
-            if self._last is None:  # the first sample kept opens the first capture
-                self.runs.append((self.written, int(kept[0]), int(kept[0])))
-                self._last = int(kept[0]) - 1
-            prev = np.concatenate([[self._last], kept[:-1]])
-            for i in np.flatnonzero(kept != prev + 1):
-                self.runs.append((self.written + int(i), int(kept[i]),
-                                  int(kept[i] - prev[i] - 1)))
-            self._last = int(kept[-1])
-        self.m += count
-        self.written += int(kept.size)
-        return None if not bad.any() else ~bad
-
-
 def _channel_global(meta_path: Path, station: str, k: int, c: dict, fs_ch: float, f_c: float,
                     t_start, start_s: float, receiver: dict, nco: IntegerNcoModel) -> dict:
     """The SigMF ``global`` object of channel ``k``'s recording: what the emulator's
@@ -447,12 +340,16 @@ def _channel_global(meta_path: Path, station: str, k: int, c: dict, fs_ch: float
         "core:recorder": f"rings receive {__version__} (firmware receiver)",
         "core:description": f"channel {c['name']} of {meta_path.name} through the RINGS "
                             "bit-exact receiver",
-        "core:extensions": [{"name": "rings", "version": "0.1.0", "optional": True}],
+        "core:extensions": [extension.DECLARATION],
+        "rings:session": meta_path.name[: -len(".sigmf-meta")],
         "rings:station_id": station, "rings:station_index": 0,
         "rings:tone_name": c["name"], "rings:tone_index": k,
         "rings:sky_freq_hz": f_c + c["offset_hz"],
         "rings:time": {"epoch_utc": format_utc(t_start), "start_s": start_s,
-                       "clock": "external", "gnss_1pps": None},
+                       "clock": "external",
+                       "gnss_1pps": {"class": "none", "sigma_s": None, "t_s": [],
+                                     "convention": "no GNSS comparisons: the capture's own "
+                                                   "time stamps", "offset_s": []}},
         "rings:receiver": receiver,
         "rings:nco": {**nco.to_meta(), "note": "if_hz = 0: the NCO phase is the whole "
                                                "applied phase (input time axis)"},

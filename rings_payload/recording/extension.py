@@ -9,7 +9,9 @@ field).  All fields live in the ``global`` object.  Times ``*_s`` are seconds fr
 from __future__ import annotations
 
 NAME = "rings"
-VERSION = "0.1.0"
+VERSION = "0.2.0"
+#: the versions the reader takes (0.1.0 files hold a superset of what 0.2.0 requires)
+READ_VERSIONS = ("0.1.0", "0.2.0")
 DECLARATION = {"name": NAME, "version": VERSION, "optional": False}
 
 #: (key, JSON type, required, description)
@@ -41,10 +43,10 @@ GLOBAL_FIELDS: tuple[tuple[str, str, bool, str], ...] = (
      "acc_bits, lut_addr_bits, lut_amp_bits, update_samples, adc_rate_hz, t_adc0_s, if_hz) "
      "or the fast receiver's quadratic (t0_s, update_s, p0_cycles, p1_hz, p2_hz_per_s); "
      "convention"),
-    ("rings:ephemeris", "object", True,
+    ("rings:ephemeris", "object", False,
      "the ground's knowledge of this station's orbit (not the truth): frame, t_s, pos_m, "
      "vel_m_per_s, sigma_m (1-sigma 3-D error the ground assumes)"),
-    ("rings:target_apriori", "object", True,
+    ("rings:target_apriori", "object", False,
      "the ground's a-priori target trajectory at emission times: frame, t_s, pos_m, "
      "vel_m_per_s, direction_sigma_rad, range_sigma_m"),
 )

@@ -301,6 +301,11 @@ def open_recording(meta_path: str | Path, verify_hash: bool = True) -> Recording
     if extension.NAME not in decl:
         raise RecordingError(f"{meta_path}: the 'rings' extension is not declared in "
                              "core:extensions; this is not a RINGS recording")
+    version = next(x.get("version") for x in exts
+                   if isinstance(x, dict) and x.get("name") == extension.NAME)
+    if version not in extension.READ_VERSIONS:
+        raise RecordingError(f"{meta_path}: rings extension version {version!r}; accepted: "
+                             + ", ".join(extension.READ_VERSIONS))
     check_schema(meta, meta_path)
     if glob.get("core:datatype") not in DATATYPES:
         raise RecordingError(

@@ -217,3 +217,44 @@ def test_captures_that_cannot_be_honoured_and_keys_that_do_nothing_are_refused(t
     assert r.exit_code == 0, r.output
     g = json.loads((tmp_path / "y" / "full_tone.sigmf-meta").read_text())["global"]
     assert g["core:sample_rate"] == 2000.0
+
+
+def test_receive_outputs_work_with_the_commands_that_take_recordings(capture, tmp_path):
+    meta, cfg = capture
+    run = CliRunner().invoke
+    r = run(main, ["receive", str(meta), "--config", str(cfg), "--out", str(tmp_path / "o"),
+                   "--quiet"])
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "o" / "sdr_tone.sigmf-meta"
+    g = json.loads(out.read_text())["global"]
+    assert g["core:extensions"] == [{"name": "rings", "version": "0.2.0", "optional": False}]
+    assert g["rings:session"] == "sdr" and g["rings:time"]["gnss_1pps"]["class"] == "none"
+    # the reader takes them now (the VDIF exporter then needs the start on the VDIF sample
+    # grid, which the filters' centre offset c0 moves it off: its own one-line refusal)
+    r = run(main, ["export", "vdif", str(out), "--out", str(tmp_path / "o.vdif")])
+    assert r.exit_code == 2 and "not on the VDIF sample grid" in r.output, r.output
+    from rings_payload.recording.reader import open_recording
+    assert open_recording(out).tone_name == "tone"
+    # the correlator needs orbits: one line saying which field and where they come from
+    r = run(main, ["correlate", str(out), str(tmp_path / "o" / "sdr_empty.sigmf-meta"),
+                   "--out", str(tmp_path / "c.h5"), "--quiet"])
+    assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1, r.output
+
+
+def test_extension_versions_read_and_refused(default_run, tmp_path):
+    from rings_payload.errors import RecordingError
+    from rings_payload.recording.reader import open_recording
+
+    src = default_run["recordings"][0]
+    d = json.loads(src.read_text())
+    for version, ok in (("0.1.0", True), ("0.2.0", True), ("9.9.9", False)):
+        d["global"]["core:extensions"][0]["version"] = version
+        p = src.with_name(f"v{version.replace('.', '')}_" + src.name)
+        p.write_text(json.dumps(d))
+        p.with_name(p.name.replace(".sigmf-meta", ".sigmf-data")).write_bytes(
+            src.with_name(src.name.replace(".sigmf-meta", ".sigmf-data")).read_bytes())
+        if ok:
+            assert open_recording(p).station_id
+        else:
+            with pytest.raises(RecordingError, match=r"version '9.9.9'; accepted: 0.1.0, 0.2.0"):
+                open_recording(p)
