@@ -32,7 +32,6 @@ and overlapping captures are refused.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +52,7 @@ from rings_payload.recording.reader import check_schema, load_meta
 from rings_payload.recording.writer import RecordingWriter
 from rings_payload.scenario import FIELDS, REQUIRED, Field, Receiver, check_table, firmware_config
 from rings_payload.util.atomic import refuse_existing
+from rings_payload.util.tomltables import read_tables
 
 AGC_SAMPLES = 65536
 CHANNEL_FIELDS = (
@@ -100,16 +100,7 @@ def load_config(path: Path) -> tuple[Receiver, list[dict], frozenset]:
         (:data:`RECEIVE_KEYS`), a bad ``[receiver]`` value, no channel, a bad channel value, or two
         channels of one name.
     """
-    try:
-        raw = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError as e:
-        raise ScenarioError(f"{path}: no such receiver configuration") from e
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ScenarioError(f"{path}: not readable TOML: {e}") from e
-    unknown = set(raw) - {"receiver", "channels"}
-    if unknown:
-        raise ScenarioError(f"{path}: unknown table(s) {sorted(unknown)}; accepted: receiver, "
-                            "channels")
+    raw = read_tables(path, ("receiver", "channels"), "receiver configuration")
     rx_raw = dict(raw.get("receiver", {}))
     if not isinstance(rx_raw, dict):
         raise ScenarioError(f"{path}: [receiver]: expected a table")

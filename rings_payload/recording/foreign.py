@@ -46,7 +46,6 @@ ground's orbit and target knowledge, the epoch, the 1PPS latches) and the descri
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +58,7 @@ from rings_payload.recording.format import DATATYPES, paths_for
 from rings_payload.recording.reader import check_schema, load_meta, verify_sha512
 from rings_payload.recording.writer import RecordingWriter
 from rings_payload.util.atomic import refuse_existing
+from rings_payload.util.tomltables import read_tables
 
 #: the keys of ``[receiver]`` and of each ``[[channels]]`` entry: (key, type, required)
 RECEIVER_KEYS = (("name", str, True), ("input_rate_hz", float, True))
@@ -95,16 +95,7 @@ def _table(raw, keys, where: str) -> dict:
 
 def load_description(path: Path) -> tuple[dict, list[dict]]:
     """The receiver description: ``[receiver]`` and its ``[[channels]]``, checked."""
-    try:
-        raw = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError as e:
-        raise ScenarioError(f"{path}: no such receiver description") from e
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ScenarioError(f"{path}: not readable TOML: {e}") from e
-    unknown = set(raw) - {"receiver", "channels"}
-    if unknown:
-        raise ScenarioError(f"{path}: unknown table(s) {sorted(unknown)}; accepted: receiver, "
-                            "channels")
+    raw = read_tables(path, ("receiver", "channels"), "receiver description")
     rx = _table(raw.get("receiver", {}), RECEIVER_KEYS, f"{path}: [receiver]")
     chans = raw.get("channels", [])
     if not isinstance(chans, list) or not chans:
