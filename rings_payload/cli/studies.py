@@ -337,6 +337,8 @@ def bench_cmd(as_json, samples, duration_s, fx_duration_s, firmware_only):
     if not firmware_only:
         click.echo(f"emulator end to end (ci16 to disk): {r['emulator_msps']:.2f} Msps of ADC "
                    f"samples; ratio to numpy's generator {r['emulator_ratio_to_rng']:.3f}")
+        click.echo(f"stimulus (cf32 to disk): {r['stimulus_msps']:.2f} Msps of ADC samples; "
+                   f"ratio to numpy's generator {r['stimulus_ratio_to_rng']:.3f}")
         click.echo(f"FX correlation: {r['fx_msps_per_stream']:.3f} Msps per stream; ratio to "
                    f"scipy.fft of the same samples {r['fx_ratio_to_fft']:.3f} "
                    f"({r['fx_ratio_to_fft_with_sha512']:.3f} counting the SHA-512 check of "

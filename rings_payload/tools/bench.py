@@ -144,12 +144,15 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
     dict
         ``emulator_duration_s``, ``emulator_adc_samples`` (both stations),
         ``emulator_msps``, ``rng_msps_same_count``, ``emulator_ratio_to_rng``,
-        ``tone_samples_default``, ``tone_msps_default`` and ``bound`` (text).
+        ``tone_samples_default``, ``tone_msps_default``, ``stimulus_msps`` and
+        ``stimulus_ratio_to_rng`` (``rings stimulus``, ``cf32_le`` to disk, the same ADC
+        samples) and ``bound`` (text).
     """
     import tempfile
 
     from rings_payload.correlator.pipeline import correlate
     from rings_payload.emulator.session import generate
+    from rings_payload.emulator.stimulus import write_stimulus
 
     sc = scenario_mod.default()
     if duration_s is not None:
@@ -170,12 +173,18 @@ def emulator_bench(duration_s: float | None = None, repeat: int = 3) -> dict:
 
         t_gen, t_rng = _best_pair(gen, run_rng, repeat)
         run = runs[-1]
+        write_stimulus(sc, f"{d}/swarm", "cf32_le")  # warm
+        stims = []
+        t_stim, t_rng2 = _best_pair(
+            lambda: stims.append(write_stimulus(sc, f"{d}/s{len(stims)}", "cf32_le")),
+            run_rng, repeat)
         t_cor = _best(lambda: correlate([run["collection"]]), 2)
         n_rec = run["samples_per_recording"] * len(run["recordings"])
     return {"emulator_duration_s": duration_s, "emulator_adc_samples": n_total,
             "emulator_msps": n_total / t_gen / 1e6,
             "rng_msps_same_count": n_total / t_rng / 1e6, "emulator_ratio_to_rng": t_rng / t_gen,
             "tone_samples_default": n_rec, "tone_msps_default": n_rec / t_cor / 1e6,
+            "stimulus_msps": n_total / t_stim / 1e6, "stimulus_ratio_to_rng": t_rng2 / t_stim,
             "bound": "numpy Generator.standard_normal complex64 of the emulator's ADC sample "
                      "count (chunks of 2^20 into a reused buffer), same run"}
 
