@@ -209,7 +209,8 @@ class FastReceiver:
             "input_rate_hz": self.input_rate_hz, "decimation": self.decimation,
             "output_bits": DATATYPE_BITS[self.datatype] or 32,
             "scale_counts_per_unit": self.scale, "agc_rms_fraction": self.agc_rms_fraction,
-            "sample_time_convention": "sample m at t0_s + m/sample_rate, centre of its "
+            "sample_time_convention": "the sample of global index g at rings:time.start_s "
+                                      "+ g/sample_rate (start_s = t0_s): the centre of its "
                                       "integration window",
             "counters": dict(self.counters),
         }

@@ -282,12 +282,7 @@ def run_station(model, j: int, writers: list[RecordingWriter | None], progress=N
 
 def _channel_meta(scn, plan: StationPlan, k: int, adc_gain: float, gain_word: int, taps,
                   counters: dict, sink: ChannelSink, link: dict, buffer: dict) -> dict:
-    """``rings:receiver``, ``rings:nco``, captures and annotations of channel ``k``.
-
-    Note: its ``sample_time_convention`` text reckons from the first capture's global
-    index, while the reader (and ``rings.sigmf-ext.md``) put global index ``g`` at
-    ``start_s + g / sample_rate``; the two agree where the first frame arrived (global
-    index 0)."""
+    """``rings:receiver``, ``rings:nco``, captures and annotations of channel ``k``."""
     rx, cfg = scn.receiver, plan.config
     out_scale = scale_counts_per_unit(cfg, adc_gain, gain_word)
     rmeta = {
@@ -301,8 +296,9 @@ def _channel_meta(scn, plan: StationPlan, k: int, adc_gain: float, gain_word: in
         "adc_efficiency": efficiency(cfg.adc),
         "scale_counts_per_unit": out_scale, "agc_rms_fraction": rx.agc_rms_fraction,
         "noise_variance_ratio": cfg.noise_variance_ratio(taps),
-        "sample_time_convention": "sample m at start_s + (global_index - first "
-                                  "global_index)/sample_rate: the centre of its impulse "
+        "sample_time_convention": "the sample of global index g at rings:time.start_s + "
+                                  "g/sample_rate (g counted from the payload's first "
+                                  "sample, delivered or not): the centre of its impulse "
                                   "response (firmware_model/README.md, timing)",
         "firmware": cfg.to_meta(taps),
         "counters": {"samples": sink.w.samples_written,
