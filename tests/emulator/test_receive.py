@@ -249,7 +249,7 @@ def test_extension_versions_read_and_refused(default_run, tmp_path):
     d = json.loads(src.read_text())
     for version, ok in (("0.1.0", True), ("0.2.0", True), ("9.9.9", False)):
         d["global"]["core:extensions"][0]["version"] = version
-        p = src.with_name(f"v{version.replace('.', '')}_" + src.name)
+        p = tmp_path / f"v{version.replace('.', '')}_{src.name}"  # not beside the shared run
         p.write_text(json.dumps(d))
         p.with_name(p.name.replace(".sigmf-meta", ".sigmf-data")).write_bytes(
             src.with_name(src.name.replace(".sigmf-meta", ".sigmf-data")).read_bytes())
