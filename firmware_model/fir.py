@@ -27,7 +27,7 @@ import numpy as np
 from scipy import signal
 
 from firmware_model.cic import CicConfig
-from firmware_model.formats import QFormat, rhaz, saturate
+from firmware_model.formats import QFormat, rhaz, rhaz_float, saturate
 from firmware_model.jit import cached_njit
 from firmware_model.params import check, param
 
@@ -124,7 +124,7 @@ def design(config: FirConfig, cic: CicConfig) -> tuple[np.ndarray, np.ndarray]:
     h = signal.firls(config.taps, np.array(bands) * 2.0, desired, weight=weight)
     h = h / h.sum()
     one = 1 << (config.coef_bits - 1)
-    hq = (np.sign(h) * np.floor(np.abs(h) * one + 0.5)).astype(np.int64)
+    hq = rhaz_float(h * one).astype(np.int64)  # one is a power of two: h * one is exact
     hq[config.taps // 2] += one - int(hq.sum())
     return h, hq
 

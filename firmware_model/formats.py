@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from firmware_model.jit import cached_njit
 
 
@@ -102,6 +104,19 @@ def rhaz(v, s):
     if v >= 0:
         return (v + half) >> s
     return -((-v + half) >> s)
+
+
+def rhaz_float(v: np.ndarray) -> np.ndarray:
+    """Round half away from zero of floats to integers (still floats): ``sign(v)
+    floor(|v| + 1/2)``, the float counterpart of :func:`rhaz` (the NCO table's, the FIR
+    coefficients', the stimulus' integer formats).
+
+    Examples
+    --------
+    >>> rhaz_float(np.array([-2.5, -0.5, 0.4, 0.5, 1.5]))
+    array([-3., -1.,  0.,  1.,  2.])
+    """
+    return np.sign(v) * np.floor(np.abs(v) + 0.5)
 
 
 @cached_njit(inline="always")

@@ -39,7 +39,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from firmware_model.formats import QFormat, wrap
+from firmware_model.formats import QFormat, rhaz_float, wrap
 from firmware_model.jit import cached_njit
 from firmware_model.params import check, param
 
@@ -107,11 +107,6 @@ class NcoConfig:
                 "update_samples": self.update_samples, "lo": "cos - j sin (exp(-2 pi j phase))"}
 
 
-def _rhaz_float(v: np.ndarray) -> np.ndarray:
-    """``sign(v) floor(|v| + 1/2)``: round half away from zero of floats (the table's)."""
-    return np.sign(v) * np.floor(np.abs(v) + 0.5)
-
-
 def lut(config: NcoConfig) -> tuple[np.ndarray, np.ndarray]:
     """The NCO's look-up tables, built from a quarter wave.
 
@@ -136,7 +131,7 @@ def lut(config: NcoConfig) -> tuple[np.ndarray, np.ndarray]:
     size = 1 << config.lut_addr_bits
     q = size // 4
     k = np.arange(q + 1)
-    quarter = _rhaz_float(config.peak * np.sin(2 * np.pi * k / size)).astype(np.int64)
+    quarter = rhaz_float(config.peak * np.sin(2 * np.pi * k / size)).astype(np.int64)
     quarter[q] = config.peak
     sin = np.empty(size, dtype=np.int64)
     sin[: q + 1] = quarter

@@ -24,7 +24,7 @@ from rings_payload.emulator.session import write_station
 from rings_payload.emulator.stimulus import FORMATS
 from rings_payload.errors import RecordingError, ScenarioError
 from rings_payload.recording import extension
-from rings_payload.recording.collection import read_collection, write_collection
+from rings_payload.recording.collection import expand_collections, write_collection
 from rings_payload.recording.format import DATATYPES
 from rings_payload.recording.reader import check_schema, load_meta, verify_sha512
 from rings_payload.scenario import Scenario
@@ -51,15 +51,7 @@ class StimulusInput:
         return x / self.scale
 
 
-def _stimulus_metas(inputs) -> list[Path]:
-    """The ``.sigmf-meta`` paths of the inputs (a collection: its files)."""
-    out = []
-    for p in map(Path, inputs):
-        out.extend(read_collection(p) if p.name.endswith(".sigmf-collection") else [p])
-    return out
-
-
-def _check(meta: dict, path: Path, scn: Scenario, model, j_of: dict) -> tuple[int, dict]:
+def _check(meta: dict, path: Path, scn: Scenario, j_of: dict) -> tuple[int, dict]:
     """The station index of a stimulus and its ``rings:stimulus``, after checking that it
     belongs to this scenario (session, station, datatype, rate, LO, length)."""
     g = meta["global"]
@@ -123,10 +115,10 @@ def receive_stimulus(inputs, scn: Scenario, out_dir: str | Path, force: bool = F
     model = build(scn)
     j_of = {s.id: j for j, s in enumerate(scn.stations)}
     plays = {}
-    for path in _stimulus_metas(inputs):
+    for path in expand_collections(inputs):
         meta = load_meta(path)
         check_schema(meta, path)
-        j, st = _check(meta, path, scn, model, j_of)
+        j, st = _check(meta, path, scn, j_of)
         if j in plays:
             raise RecordingError(f"{path}: a second stimulus of station {scn.stations[j].id}; "
                                  "accepted: one per station")

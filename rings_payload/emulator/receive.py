@@ -101,9 +101,10 @@ def load_config(path: Path) -> tuple[Receiver, list[dict], frozenset]:
         channels of one name.
     """
     raw = read_tables(path, ("receiver", "channels"), "receiver configuration")
-    rx_raw = dict(raw.get("receiver", {}))
+    rx_raw = raw.get("receiver", {})
     if not isinstance(rx_raw, dict):
         raise ScenarioError(f"{path}: [receiver]: expected a table")
+    rx_raw = dict(rx_raw)
     unused = [k for k in rx_raw if k not in RECEIVE_KEYS and k in RECEIVER_KEYS]
     if unused:
         raise ScenarioError(f"{path}: [receiver].{unused[0]}: not used by rings receive (no "

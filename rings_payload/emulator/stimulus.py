@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from firmware_model.formats import rhaz_float
 from rings_payload import __version__
 from rings_payload.emulator.analog import input_rms, station_input
 from rings_payload.emulator.metadata import latches_for, orbit_meta, pps_meta
@@ -114,7 +115,7 @@ def to_file_units(x: np.ndarray, scale: float, fmt: str) -> tuple[np.ndarray, in
         return y, 0
     fs = FULL_SCALE[fmt]
     c = y.view(np.float64)
-    r = np.sign(c) * np.floor(np.abs(c) + 0.5)
+    r = rhaz_float(c)
     clipped = int(np.count_nonzero(np.abs(r) > fs))
     return np.clip(r, -fs, fs).astype(np.int64), clipped
 
@@ -159,9 +160,8 @@ def write_stimulus(scn: Scenario, out_dir: str | Path, fmt: str = "cf32_le",
     out_dir.mkdir(parents=True, exist_ok=True)
     model = build(scn)
     metas, samples, scales, clipped = [], [], [], []
-    rate = plan_station(model, 0).adc_rate_hz
     for j in range(len(scn.stations)):
-        meta, n, scale, clip = _write_station(model, j, out_dir, fmt, force, progress)
+        meta, n, scale, clip, rate = _write_station(model, j, out_dir, fmt, force, progress)
         metas.append(meta)
         samples.append(n)
         scales.append(scale)
@@ -175,8 +175,9 @@ def write_stimulus(scn: Scenario, out_dir: str | Path, fmt: str = "cf32_le",
 
 
 def _write_station(model: SessionModel, j: int, out_dir: Path, fmt: str, force: bool,
-                   progress) -> tuple[Path, int, float, int]:
-    """Station ``j``'s stimulus file: the blocks the firmware path would digitise."""
+                   progress) -> tuple[Path, int, float, int, float]:
+    """Station ``j``'s stimulus file: the blocks the firmware path would digitise; returns
+    its meta, samples, scale, clipped components and ADC rate."""
     scn = model.scenario
     plan = plan_station(model, j)
     D = plan.config.decimation
@@ -236,4 +237,4 @@ def _write_station(model: SessionModel, j: int, out_dir: Path, fmt: str, force: 
     except BaseException:
         w.abort()
         raise
-    return meta, plan.n_adc, scale, clipped
+    return meta, plan.n_adc, scale, clipped, plan.adc_rate_hz

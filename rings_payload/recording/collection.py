@@ -105,3 +105,23 @@ def read_collection(path: str | Path) -> list[Path]:
             raise RecordingError(f"{path}: {mp.name} does not match its hash in the collection")
         out.append(mp)
     return out
+
+
+def expand_collections(inputs) -> list[Path]:
+    """The ``.sigmf-meta`` paths of ``inputs``, each ``.sigmf-collection`` replaced by its
+    recordings (:func:`read_collection`), in order.
+
+    Parameters
+    ----------
+    inputs : iterable of str or Path
+        ``.sigmf-meta`` files and ``.sigmf-collection`` files.
+
+    Returns
+    -------
+    list of Path
+    """
+    paths = []
+    for p in map(Path, inputs):
+        paths.extend(read_collection(p) if p.name.endswith(".sigmf-collection") else [p])
+    return paths
+

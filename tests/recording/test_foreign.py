@@ -21,7 +21,6 @@ from conftest import short
 
 from rings_payload.cli import main
 from rings_payload.emulator.stimulus import write_stimulus
-from rings_payload.emulator.truth import Truth
 from rings_payload.scenario import firmware_config
 
 HERE = Path(__file__).resolve().parent
@@ -89,7 +88,7 @@ def _loop(tmp_path: Path, sc, fmt="cf32_le", group_delay=None) -> dict:
     r = CliRunner().invoke(main, ["correlate", *colls, "--truth", str(stim["truth"]), "--out",
                                   str(tmp_path / "corr.h5"), "--json", "--quiet"])
     assert r.exit_code == 0, r.output
-    return json.loads(r.output) | {"truth": Truth.load(stim["truth"])}
+    return json.loads(r.output)
 
 
 @pytest.mark.parametrize("seed", [11, 12, 13])

@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from rings_payload.errors import RecordingError, RingsError
-from rings_payload.recording.collection import read_collection
+from rings_payload.recording.collection import expand_collections
 from rings_payload.recording.reader import Recording, open_recording
 from rings_payload.recording.vdif.frames import (
     BITS_ACCEPTED,
@@ -67,15 +67,6 @@ from rings_payload.util.atomic import atomic_path, refuse_existing
 #: samples per thread converted per write (bounds the memory used)
 CHUNK_SAMPLES = 1 << 20
 _NS_PER_S = 10**9
-
-
-def _expand(inputs) -> list[Path]:
-    """The ``.sigmf-meta`` paths of the inputs, collections replaced by their recordings."""
-    paths = []
-    for p in inputs:
-        p = Path(p)
-        paths.extend(read_collection(p) if p.name.endswith(".sigmf-collection") else [p])
-    return paths
 
 
 @dataclass
@@ -240,7 +231,7 @@ def export_vdif(inputs: list[str | Path], out: str | Path, bits: int = 8,
         raise RingsError(f"--bits = {bits}: accepted: " + ", ".join(map(str, BITS_ACCEPTED)))
     out = Path(out)
     refuse_existing([out], force)  # before reading (and hashing) the inputs
-    paths = _expand(inputs)
+    paths = expand_collections(inputs)
     if not paths:
         raise RecordingError("no input recordings; accepted: .sigmf-meta or .sigmf-collection")
     recs = [open_recording(p) for p in paths]
