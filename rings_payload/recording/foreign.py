@@ -45,7 +45,6 @@ ground's orbit and target knowledge, the epoch, the 1PPS latches) and the descri
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -58,54 +57,41 @@ from rings_payload.recording.format import DATATYPES, paths_for
 from rings_payload.recording.reader import check_schema, load_meta, verify_sha512
 from rings_payload.recording.writer import RecordingWriter
 from rings_payload.util.atomic import refuse_existing
+from rings_payload.util.fieldtable import INF, REQUIRED, Field, check_table
 from rings_payload.util.tomltables import read_tables
 
-#: the keys of ``[receiver]`` and of each ``[[channels]]`` entry: (key, type, required)
-RECEIVER_KEYS = (("name", str, True), ("input_rate_hz", float, True))
-CHANNEL_KEYS = (("tone", str, True), ("capture", str, True), ("datatype", str, False),
-                ("center_offset_hz", float, True), ("decimation", int, True),
-                ("group_delay_input_samples", float, True),
-                ("first_output_input_index", int, False), ("noise_variance_ratio", float, False))
+#: the description's keys, as field tables (:mod:`rings_payload.util.fieldtable`)
+RECEIVER_FIELDS = (
+    Field("name", "str", REQUIRED, doc="the receiver, free text kept in the meta"),
+    Field("input_rate_hz", "float", REQUIRED, 0.0, INF, lo_open=True,
+          doc="its input rate: the stimulus' core:sample_rate"),
+)
+CHANNEL_FIELDS = (
+    Field("tone", "str", REQUIRED, doc="a tone of the stimulus (rings:stimulus.tones)"),
+    Field("capture", "str", REQUIRED, doc="a raw file or a .sigmf-meta, beside the description"),
+    Field("datatype", "str", "", doc="the raw capture's SigMF datatype"),
+    Field("center_offset_hz", "float", REQUIRED,
+          doc="the frequency the receiver really shifts to 0 Hz, relative to the LO"),
+    Field("decimation", "int", REQUIRED, 1, INF, doc="input samples per output sample"),
+    Field("group_delay_input_samples", "float", REQUIRED,
+          doc="the channel filter's group delay, input samples"),
+    Field("first_output_input_index", "int", 0, doc="the stimulus sample of output 0"),
+    Field("noise_variance_ratio", "float", 1.0, 0.0, INF, lo_open=True,
+          doc="the filter's D sum h^2 / (sum h)^2 (1: white)"),
+)
 COPY_SAMPLES = 1 << 20  # samples copied per block
 
 
-def _table(raw, keys, where: str) -> dict:
-    """A description table checked against ``keys``: one-line errors naming the key."""
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{where}: expected a table")
-    names = [k for k, _, _ in keys]
-    for k in raw:
-        if k not in names:
-            raise ScenarioError(f"{where}.{k}: unknown key; accepted keys: {', '.join(names)}")
-    out = {}
-    for k, typ, required in keys:
-        if k not in raw:
-            if required:
-                raise ScenarioError(f"{where}.{k}: missing; required")
-            continue
-        v = raw[k]
-        ok = (isinstance(v, typ) and not isinstance(v, bool)) or (
-            typ is float and isinstance(v, int) and not isinstance(v, bool))
-        if not ok or (typ is float and not math.isfinite(v)):
-            kind = {int: "an integer", float: "a number", str: "a string"}[typ]
-            raise ScenarioError(f"{where}.{k} = {v!r}: accepted: {kind}")
-        out[k] = float(v) if typ is float else v
-    return out
-
-
 def load_description(path: Path) -> tuple[dict, list[dict]]:
-    """The receiver description: ``[receiver]`` and its ``[[channels]]``, checked."""
+    """The receiver description: ``[receiver]`` and its ``[[channels]]``, checked against
+    :data:`RECEIVER_FIELDS` and :data:`CHANNEL_FIELDS` (defaults filled in)."""
     raw = read_tables(path, ("receiver", "channels"), "receiver description")
-    rx = _table(raw.get("receiver", {}), RECEIVER_KEYS, f"{path}: [receiver]")
+    rx = check_table("receiver", RECEIVER_FIELDS, raw.get("receiver", {}), f"{path}: [receiver]")
     chans = raw.get("channels", [])
     if not isinstance(chans, list) or not chans:
         raise ScenarioError(f"{path}: [[channels]]: none given; accepted: at least one")
-    out = [_table(c, CHANNEL_KEYS, f"{path}: [[channels]][{i}]") for i, c in enumerate(chans)]
-    for i, c in enumerate(out):
-        if c["decimation"] < 1:
-            raise ScenarioError(f"{path}: [[channels]][{i}].decimation = {c['decimation']}: "
-                                "accepted: >= 1")
-    return rx, out
+    return rx, [check_table("channels", CHANNEL_FIELDS, c, f"{path}: [[channels]][{i}]")
+                for i, c in enumerate(chans)]
 
 
 def _capture(c: dict, base: Path, where: str) -> tuple[Path, str]:
@@ -119,7 +105,7 @@ def _capture(c: dict, base: Path, where: str) -> tuple[Path, str]:
         if "core:sha512" in meta["global"]:
             verify_sha512(data, meta["global"]["core:sha512"], p)
         return data, meta["global"]["core:datatype"]
-    dt = c.get("datatype")
+    dt = c["datatype"]
     if dt not in DATATYPES:
         raise ScenarioError(f"{where}.datatype = {dt!r}: a raw capture needs its datatype; "
                             f"accepted: {', '.join(DATATYPES)}")
@@ -184,8 +170,7 @@ def import_channels(description: str | Path, stimulus_meta: str | Path, out_dir:
                                 f"accepted: {', '.join(repr(t) for t in tones)}")
         k, tone = tones[c["tone"]]
         data, dt = _capture(c, description.parent, where)
-        D, gd, n0 = c["decimation"], c["group_delay_input_samples"], \
-            c.get("first_output_input_index", 0)
+        D, gd, n0 = c["decimation"], c["group_delay_input_samples"], c["first_output_input_index"]
         start_s = t0 + (n0 - gd) / fs
         f_c, f_if = c["center_offset_hz"], float(tone["if_hz"])
         nco = {"model": "phase-continuous piecewise quadratic, cycles",
@@ -220,7 +205,7 @@ def import_channels(description: str | Path, stimulus_meta: str | Path, out_dir:
                                    "decimation": D, "output_bits": 8 * comp.itemsize,
                                    "center_offset_hz": f_c, "group_delay_input_samples": gd,
                                    "first_output_input_index": n0,
-                                   "noise_variance_ratio": c.get("noise_variance_ratio", 1.0),
+                                   "noise_variance_ratio": c["noise_variance_ratio"],
                                    "lo_freq_hz": st["lo_freq_hz"], "if_hz": f_if},
                 "rings:nco": nco,
                 "rings:ephemeris": g["rings:ephemeris"],

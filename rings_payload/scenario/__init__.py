@@ -8,7 +8,7 @@
 * :mod:`.load` -- TOML text, files, the embedded default (the paper's case).
 """
 
-from rings_payload.scenario.fields import FIELDS, REQUIRED, Field, check_table, check_value
+from rings_payload.scenario.fields import FIELDS
 from rings_payload.scenario.load import default, default_text, dumps, load, loads
 from rings_payload.scenario.model import TABLE_SECTIONS, Scenario, from_dict
 from rings_payload.scenario.receiver import firmware_config
@@ -24,6 +24,7 @@ from rings_payload.scenario.sections import (
     Target,
     Tone,
 )
+from rings_payload.util.fieldtable import REQUIRED, Field, check_table, check_value
 
 __all__ = [
     "FIELDS", "REQUIRED", "SECTION_CLASSES", "TABLE_SECTIONS", "Clock", "FaultTable", "Field",

@@ -11,7 +11,7 @@ import numpy as np
 
 from rings_payload.errors import ScenarioError
 from rings_payload.geometry.timebase import parse_utc
-from rings_payload.scenario.fields import FIELDS, check_table
+from rings_payload.scenario.fields import FIELDS
 from rings_payload.scenario.receiver import check_firmware
 from rings_payload.scenario.sections import (
     Clock,
@@ -24,6 +24,7 @@ from rings_payload.scenario.sections import (
     Target,
     Tone,
 )
+from rings_payload.util.fieldtable import check_table
 
 
 @dataclass(frozen=True)

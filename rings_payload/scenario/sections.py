@@ -13,7 +13,8 @@ import dataclasses
 import math
 from typing import Any
 
-from rings_payload.scenario.fields import FIELDS, Field
+from rings_payload.scenario.fields import FIELDS
+from rings_payload.util.fieldtable import Field
 
 _TYPES = {"float": float, "int": int, "str": str, "bool": bool, "choice": str}
 

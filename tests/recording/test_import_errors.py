@@ -55,12 +55,13 @@ def test_a_good_description_imports(stim, tmp_path):
 @pytest.mark.parametrize("edit, needle", [
     (lambda t: t.replace('tone = "carrier"', 'tone = "nope"'), "tone = 'nope': not a tone"),
     (lambda t: t.replace("input_rate_hz = ", "input_rate_hz = 1.0 + "), "not readable TOML"),
-    (lambda t: t.replace("decimation = 16", "decimation = 0"), "decimation = 0"),
+    (lambda t: t.replace("decimation = 16", "decimation = 0"),
+     "decimation = 0: out of range; accepted: an integer in [1, inf]"),
     (lambda t: t.replace("decimation = 16", "decimation = 16\ncolour = 1"), "colour: unknown key"),
     (lambda t: t.replace('capture = "c.cf32"', 'capture = "missing.cf32"'), "no such capture"),
     (lambda t: t.replace('datatype = "cf32_le"', 'datatype = "cf99"'), "datatype = 'cf99'"),
     (lambda t: t.replace('center_offset_hz = 100.0', 'center_offset_hz = "x"'),
-     "center_offset_hz = 'x': accepted: a number"),
+     "center_offset_hz = 'x': not a number; accepted: a number"),
     (lambda t: t + "\n[extra]\n", "unknown table(s) ['extra']"),
 ])
 def test_bad_descriptions_are_one_line(stim, tmp_path, edit, needle):
