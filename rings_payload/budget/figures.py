@@ -80,6 +80,8 @@ FIGURES: tuple[Figure, ...] = (
     Figure("snr.crlb_5min", "CRLB phase sigma, 5 min at 1 ms", "rad", 0.0034, "Sec. 4.1.5"),
     Figure("snr.crlb_2min_printed_snr", "CRLB phase sigma, 2 min, the paper's 4.5 dB", "rad",
            0.0054, "Sec. 4.1.5"),
+    Figure("snr.crlb_5min_printed_snr", "CRLB phase sigma, 5 min, the paper's 4.5 dB", "rad",
+           0.0034, "Sec. 4.1.5"),
     Figure("snr.as_time", "SNR phase as time at 32 GHz, 0.0054/(2 pi f0)", "s", 27e-12,
            "Sec. 4.6"),
     Figure("table.snr", "Table 2: spacecraft SNR (dual frequency, 100 kHz)", "s", 0.030e-9,

@@ -7,7 +7,9 @@ differs, what it would need instead.  Nothing here is copied from the paper's re
 Formulae (paper section in brackets):
 
 * link [4.1]: Friis ``S = P G_t G_r (lambda / 4 pi R)^2``, ``N_T = k T BW``
-  (:mod:`rings_payload.signal.linkbudget`), at the first tone's frequency.
+  (:mod:`rings_payload.signal.linkbudget`), at the first tone's frequency and the geometry's
+  range ``R`` (:func:`rings_payload.emulator.model.link_ranges_m`: station 1's for the link
+  rows, both stations' SNR combined for the CRLB).
 * CRLB [4.1.5]: ``sigma = (N SNR)^(-1/2)`` with ``N`` samples (duration x channel rate).
 * SNR term as a delay: the two-tone group delay of the widest spacing ``df`` of the tone
   plan, ``sigma_tau = sqrt(2) sigma_phi / (2 pi df)`` (two tones, each with differential
@@ -96,24 +98,35 @@ def geometry(scn: Scenario) -> tuple[float, float]:
     return b, float(theta_of(wf)[0])
 
 
-def snr_per_sample(scn: Scenario) -> float:
-    """Linear SNR per complex sample of the first tone at the channel rate.
+def snr_per_sample(scn: Scenario, ranges_m: list[float] | None = None) -> float:
+    """Linear SNR per complex sample of the first tone at the channel rate, the two
+    stations combined as the phase-difference CRLB combines them.
 
     Parameters
     ----------
     scn : Scenario
-        Its ``[link]``, first tone, target range and ``channel_rate_hz``.
+        Its ``[link]``, first tone and ``channel_rate_hz``.
+    ranges_m : list of float, optional
+        Each station's link range; None:
+        :func:`rings_payload.emulator.model.link_ranges_m` (the geometry's range, the one
+        the emulator uses, for every target kind).
 
     Returns
     -------
     float
-        ``10^(snr_per_sample_db / 10)`` of
-        :func:`rings_payload.signal.linkbudget.link_budget` (the override if the scenario
-        sets one).
+        The harmonic mean ``2 / (1 / SNR_1 + 1 / SNR_2)`` of the stations'
+        ``10^(snr_per_sample_db / 10)`` (:func:`rings_payload.signal.linkbudget.link_budget`;
+        the override if the scenario sets one), so that ``(N SNR)^(-1/2)`` equals the
+        correlator's ``sqrt(sum_j 1 / (2 N SNR_j))``.
     """
-    lb = link_budget(scn.link, scn.tones[0].freq_hz, scn.target.range_m,
-                     scn.receiver.channel_rate_hz, scn.tones[0].power_fraction)
-    return undb(lb.snr_per_sample_db)
+    from rings_payload.emulator.model import link_ranges_m
+
+    ranges_m = link_ranges_m(scn) if ranges_m is None else ranges_m
+    inv = [1.0 / undb(link_budget(scn.link, scn.tones[0].freq_hz, r,
+                                  scn.receiver.channel_rate_hz,
+                                  scn.tones[0].power_fraction).snr_per_sample_db)
+           for r in ranges_m]
+    return len(inv) / sum(inv)
 
 
 def crlb_rad(n: float, snr: float) -> float:
@@ -297,11 +310,15 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     rx = scn.receiver
     fs = rx.channel_rate_hz
     n2 = scn.duration_s * fs
-    snr = snr_per_sample(scn)
-    lb = link_budget(scn.link, f0, scn.target.range_m, fs, scn.tones[0].power_fraction)
+    from rings_payload.emulator.model import link_ranges_m
+
+    ranges = link_ranges_m(scn)
+    snr = snr_per_sample(scn, ranges)
+    lb = link_budget(scn.link, f0, ranges[0], fs, scn.tones[0].power_fraction)
     out: dict = {}
 
-    out["link.received_power"] = (lb.received_power_dbw, "Friis on the scenario's link inputs")
+    out["link.received_power"] = (lb.received_power_dbw, f"Friis on the scenario's link inputs "
+                                  f"at {scn.stations[0].id}'s range {ranges[0]:.4g} m")
     out["link.noise_power"] = (lb.noise_power_dbw, "k T_op BW")
     s_needed = F["link.snr"].paper + lb.noise_power_dbw
     out["link.snr"] = (lb.snr_db, f"the paper's SNR needs S = {s_needed:.1f} dBW, i.e. "
@@ -315,6 +332,11 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     out["snr.crlb_2min_printed_snr"] = (cp, f"the printed 0.0054 rad is (N SNR)^-1/2 with "
                                             f"N = {n_needed:,.0f}: 1/10 of the stated N "
                                             "(10 ms sampling, not 1 ms)")
+    cp5 = crlb_rad(STATED["n_5min"], snr_p)
+    n5_needed = 1.0 / (F["snr.crlb_5min_printed_snr"].paper ** 2 * snr_p)
+    out["snr.crlb_5min_printed_snr"] = (cp5, f"the printed 0.0034 rad is (N SNR)^-1/2 with "
+                                             f"N = {n5_needed:,.0f}: 1/10 of the stated "
+                                             f"{STATED['n_5min']:,} again")
     f_needed = F["snr.crlb_2min"].paper / (2 * math.pi * F["snr.as_time"].paper)
     out["snr.as_time"] = (F["snr.crlb_2min"].paper / (2 * math.pi * STATED["ka_hz"]),
                           f"0.0054 rad at 32 GHz is femtoseconds; 27 ps would need "

@@ -54,18 +54,26 @@ def scenario_check(file):
 def _describe(sc) -> str:
     """The lines ``rings scenario check`` prints: session, stations, tones, the first
     tone's link budget, the receiver."""
+    from rings_payload.emulator.model import link_ranges_m
     from rings_payload.signal.linkbudget import link_budget
 
-    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target.range_m,
-                     sc.receiver.channel_rate_hz, sc.tones[0].power_fraction)
-    snr = (f"{lb.snr_per_sample_db:.2f} dB per sample (override)" if lb.snr_override_db is not None
-           else f"{lb.snr_per_sample_db:.2f} dB per sample from the link budget")
+    ranges = link_ranges_m(sc)
+    lbs = [link_budget(sc.link, sc.tones[0].freq_hz, r, sc.receiver.channel_rate_hz,
+                       sc.tones[0].power_fraction) for r in ranges]
+    how = "override" if lbs[0].snr_override_db is not None else "from the link budget"
+    link = "\n".join(
+        f"  link {s.id}: range {lb.range_m:.6g} m, S = {lb.received_power_dbw:.2f} dBW, "
+        f"N_T = {lb.noise_power_dbw:.2f} dBW, {lb.snr_per_sample_db:.2f} dB per sample ({how})"
+        for s, lb in zip(sc.stations, lbs, strict=True))
     tones = ", ".join(f"{t.name} {t.freq_hz / 1e9:.6f} GHz" for t in sc.tones)
     sts = ", ".join(f"{s.id} at {s.longitude_deg:+.1f} deg" for s in sc.stations)
+    target = sc.target.kind
+    if sc.target.kind == "sel1":
+        target += (" (Sun-Earth L1, DE421; [target].range_m, ra_deg and dec_deg are unused: "
+                   "the range is the geometry's)")
     return (f"  session {sc.session.name}: {sc.duration_s:g} s from {sc.session.epoch_utc}, "
-            f"seed {sc.seed}\n  stations: {sts}\n  target: {sc.target.kind}\n"
-            f"  tones: {tones}\n  link: S = {lb.received_power_dbw:.2f} dBW, "
-            f"N_T = {lb.noise_power_dbw:.2f} dBW, {snr}\n"
+            f"seed {sc.seed}\n  stations: {sts}\n  target: {target}\n"
+            f"  tones: {tones}\n{link}\n"
             f"  receiver: {sc.receiver.model}, {sc.receiver.channel_rate_hz:g} Hz, "
             f"{sc.receiver.output_datatype}" + _describe_firmware(sc.receiver))
 
@@ -151,17 +159,20 @@ def demo(out, seed, force, quiet):
     quiet : bool
         ``--quiet``: no progress bar.
     """
+    from rings_payload.budget.recompute import snr_per_sample
+    from rings_payload.emulator.model import link_ranges_m
     from rings_payload.signal.linkbudget import link_budget
 
     sc = load_scenario(None, seed)
-    lb = link_budget(sc.link, sc.tones[0].freq_hz, sc.target.range_m,
-                     sc.receiver.channel_rate_hz)
+    ranges = link_ranges_m(sc)
+    lb = link_budget(sc.link, sc.tones[0].freq_hz, ranges[0], sc.receiver.channel_rate_hz,
+                     sc.tones[0].power_fraction)
     click.echo("RINGS demo: the paper's default scenario (rings scenario default)")
     click.echo(f"  link budget (Friis, paper Table 1 inputs): S = {lb.received_power_dbw:.2f} dBW "
                f"(paper prints -169.5), N_T = {lb.noise_power_dbw:.2f} dBW (paper -174), "
                f"SNR = {lb.snr_db:.2f} dB (paper 4.5)")
     n = int(round(sc.duration_s * sc.receiver.channel_rate_hz))
-    crlb = math.sqrt(1.0 / (n * 10 ** (lb.snr_per_sample_db / 10)))
+    crlb = math.sqrt(1.0 / (n * snr_per_sample(sc, ranges)))
     click.echo(f"  expected differential phase CRLB (1/(N SNR))^1/2 = {crlb:.3e} rad "
                f"for N = {n}")
     res = _generate(sc, out, force, quiet)

@@ -167,6 +167,60 @@ def delay_model(eph, target, ref, t_lo, t_hi) -> DelayPolynomial:
     return DelayPolynomial.fit(lambda t: relative_delay_s(eph, target, ref, t), t_lo, t_hi)
 
 
+def initial_states(scn: Scenario) -> list[np.ndarray]:
+    """Each station's true state ``[x, y, z, vx, vy, vz]`` (m, m/s, ECI) at ``t = 0``.
+
+    Parameters
+    ----------
+    scn : Scenario
+        Its stations' longitude, inclination and radius, and the epoch (GMST).
+
+    Returns
+    -------
+    list of ndarray
+        :func:`~rings_payload.geometry.orbits.geo_initial_state` at the station's
+        longitude plus the epoch's GMST, in the order of ``scn.stations``.
+    """
+    g0 = gmst_rad(scn.epoch, 0.0)
+    return [geo_initial_state(g0 + math.radians(st.longitude_deg),
+                              math.radians(st.inclination_deg), st.radius_m)
+            for st in scn.stations]
+
+
+def link_ranges_m(scn: Scenario, target: Target | None = None) -> list[float]:
+    """The range of each station's link budget: the geometry's, for every target kind.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
+    target : Target, optional
+        Its true target (:func:`make_target`; made here when None).
+
+    Returns
+    -------
+    list of float
+        Per station (order of ``scn.stations``), ``|x_j(0) - r_T(-r_0 / c)|`` in metres:
+        from the station at ``t = 0`` to the target at the emission time of a signal from
+        the geocentre's light time ``r_0 / c`` earlier.  This is the one range the
+        emulator's amplitudes, ``rings scenario check``, the demo's printout and the
+        budget's recomputation use; ``[target].range_m`` enters it only through the fixed
+        target's position (``kind = "sel1"`` ignores it).
+
+    Examples
+    --------
+    The default's fixed target at 1e11 m, seen from GEO (within the orbit radius):
+
+    >>> from rings_payload.scenario import default
+    >>> [abs(r - 1e11) < 4.3e7 for r in link_ranges_m(default())]
+    [True, True]
+    """
+    target = make_target(scn) if target is None else target
+    r0 = np.linalg.norm(target.position_m(0.0)[0]) / C_M_PER_S
+    x_t = target.position_m(-r0)[0]
+    return [float(np.linalg.norm(s0[:3] - x_t)) for s0 in initial_states(scn)]
+
+
 def build(scn: Scenario) -> SessionModel:
     """Geometry, truth and the ground's knowledge for a scenario (no files).
 
@@ -188,20 +242,18 @@ def build(scn: Scenario) -> SessionModel:
     circular mean motion per velocity axis, and is tabulated every
     :data:`EPHEMERIS_STEP_S` from ``-MARGIN_S`` to at least ``duration_s + MARGIN_S``.  The
     delay models (true and predicted, each relative to its own reference: station 1 at
-    ``t = 0``) cover ``[-2, duration_s + 2]`` s.  The link budgets use the range at
-    ``t = 0``.
+    ``t = 0``) cover ``[-2, duration_s + 2]`` s.  The link budgets use
+    :func:`link_ranges_m`.
     """
     root = np.random.SeedSequence(scn.seed)
     ss_od, ss_target, ss_tx, ss_noise, ss_clock, ss_gnss = root.spawn(6)
     T = scn.duration_s
     lo, hi = -MARGIN_S, T + MARGIN_S
-    g0 = gmst_rad(scn.epoch, 0.0)
     eph_true, eph_ground, offsets = [], [], []
     grid = lo + EPHEMERIS_STEP_S * np.arange(math.ceil((hi - lo) / EPHEMERIS_STEP_S) + 1)
     hi = float(grid[-1])
-    for st, ss in zip(scn.stations, ss_od.spawn(len(scn.stations)), strict=True):
-        s0 = geo_initial_state(g0 + math.radians(st.longitude_deg),
-                               math.radians(st.inclination_deg), st.radius_m)
+    for st, ss, s0 in zip(scn.stations, ss_od.spawn(len(scn.stations)), initial_states(scn),
+                          strict=True):
         eph_true.append(IntegratedOrbit(s0, lo - 1, hi + 1))
         rng = np.random.default_rng(ss)
         r = st.radius_m or geostationary_radius_m()
@@ -222,11 +274,8 @@ def build(scn: Scenario) -> SessionModel:
     delay_true = [delay_model(e, target, ref_t, -2.0, T + 2.0) for e in eph_true]
     predicts = [delay_model(e, prior, ref_g, -2.0, T + 2.0) for e in eph_ground]
     fs = scn.receiver.channel_rate_hz
-    budgets = []
-    for e in eph_true:
-        rng_m = float(np.linalg.norm(e.position_m(0.0)[0] - target.position_m(-r0)[0]))
-        budgets.append([link_budget(scn.link, t.freq_hz, rng_m, fs, t.power_fraction)
-                        for t in scn.tones])
+    budgets = [[link_budget(scn.link, t.freq_hz, rng_m, fs, t.power_fraction)
+                for t in scn.tones] for rng_m in link_ranges_m(scn, target)]
     tx_phase = np.random.default_rng(ss_tx).uniform(0, 2 * np.pi, len(scn.tones))
     faults = Faults.of(scn)
     clocks, pps, sigma = _clocks(scn, faults, ss_clock, ss_gnss)

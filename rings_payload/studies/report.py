@@ -22,7 +22,8 @@ def _f(v, fmt=".4g"):
 
 
 LINK_KEYS = ("link.received_power", "link.noise_power", "link.snr", "snr.crlb_2min",
-             "snr.crlb_5min", "snr.crlb_2min_printed_snr", "snr.as_time", "table.snr")
+             "snr.crlb_5min", "snr.crlb_2min_printed_snr", "snr.crlb_5min_printed_snr",
+             "snr.as_time", "table.snr")
 
 
 def link_rows() -> list[str]:

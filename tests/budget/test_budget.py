@@ -72,7 +72,8 @@ def test_rows_flag_what_the_paper_gets_wrong_and_keep_what_it_gets_right():
     rows = {r["key"]: r for r in rows_for(scenario.default(), None)}
     for r in rows.values():
         assert set(FIELDS) <= set(r)
-    for k in ("link.received_power", "link.snr", "snr.crlb_2min_printed_snr", "snr.as_time",
+    for k in ("link.received_power", "link.snr", "snr.crlb_2min_printed_snr",
+              "snr.crlb_5min_printed_snr", "snr.as_time",
               "clock.residual_phase", "od.angle", "table.od", "doppler.dphi_45"):
         assert rows[k]["flag"] == "DIFFERS", k
         assert rows[k]["note"], k
@@ -81,6 +82,10 @@ def test_rows_flag_what_the_paper_gets_wrong_and_keep_what_it_gets_right():
               "doppler.dv_45"):
         assert rows[k]["flag"] == "", k
     assert "N = 12," in rows["snr.crlb_2min_printed_snr"]["note"]  # N/10
+    # 300 s: (300 000 x 10^0.45)^-1/2 = 1.09e-3 rad, not the printed 0.0034 (N = 30 680)
+    r5 = rows["snr.crlb_5min_printed_snr"]
+    assert r5["recomputed"] == pytest.approx(1.0 / math.sqrt(300_000 * 10 ** 0.45), rel=1e-12)
+    assert "N = 30,6" in r5["note"]
     assert "T = 40.0 s" in rows["doppler.dphi_5"]["note"]
 
 
