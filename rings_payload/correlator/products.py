@@ -1,5 +1,5 @@
 """Correlator products: an HDF5 file (estimates, per-tone phases and residuals, provenance)
-and a PNG of the residual phases.
+and a PNG of where the delay comes from (:mod:`.figure`).
 
 HDF5 layout::
 
@@ -23,7 +23,6 @@ import numpy as np
 
 from rings_payload import __version__
 from rings_payload.util.atomic import atomic_path
-from rings_payload.util.plots import save_png
 
 
 def jsonable(x):
@@ -119,7 +118,7 @@ def write_product(path: Path, result, summary: dict, force: bool = False) -> Pat
 
 
 def plot_residuals(path: Path, result, force: bool = False) -> Path:
-    """A PNG of the segment residual phases, one panel per tone, both stations.
+    """Write ``result.png``, the picture of the observable (:mod:`.figure`).
 
     Parameters
     ----------
@@ -142,30 +141,11 @@ def plot_residuals(path: Path, result, force: bool = False) -> Path:
 
     Notes
     -----
-    The abscissa is ``TonePhase.seg_t_s``, the segments' true times as the ground
-    estimates them (station time less ``x_hat``), although the axis label says station
-    time; the two differ by the clock error.
+    :func:`~rings_payload.correlator.figure.plot_observables`: per tone the differential
+    phase with its fit, the group delay from the tone-to-tone difference with its sigma,
+    the clock correction per station, and the ambiguity ladder.  The name is kept for the
+    callers (``rings correlate``, ``rings demo``).
     """
-    import matplotlib
+    from rings_payload.correlator.figure import plot_observables
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    nt = len(result.rs.tone_names)
-    fig, axes = plt.subplots(nt, 1, figsize=(8, 2.4 * nt + 0.6), sharex=True, squeeze=False)
-    for k, name in enumerate(result.rs.tone_names):
-        ax = axes[k, 0]
-        for j, sid in enumerate(result.rs.station_ids):
-            p = result.phases[(j, k)]
-            ax.plot(p.seg_t_s, p.seg_resid_rad, ".", ms=2, label=f"{sid}")
-        ax.set_ylabel("residual phase [rad]")
-        ax.set_title(f"tone {name} ({result.rs.freqs_hz[k] / 1e9:.6f} GHz): "
-                     f"D = {result.diff_phase_rad[k]:+.4f} +/- {result.diff_sigma_rad[k]:.4f} rad",
-                     fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
-    axes[-1, 0].set_xlabel("station time from epoch [s]")
-    s = result.solution
-    fig.suptitle(f"delay {s.delay_s:.12f} s +/- {s.sigma_s:.2e} s, "
-                 f"theta {np.degrees(result.theta_rad):.9f} deg", fontsize=10)
-    return save_png(fig, path, force)
+    return plot_observables(path, result, force)
