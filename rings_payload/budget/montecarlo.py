@@ -20,6 +20,14 @@ source          what is on
 In every one-source run the ground's a-priori target is exact (the navigation prior is not a
 term of the paper's budget; its error only moves the non-dispersive phase).
 
+The orbit error is a deterministic, linear function of the offsets each session draws: its
+angle error as a delay is ``cos(theta) b_hat . (dX_2 - dX_1) / c`` to 2e-5 (the velocity
+errors add 0.3 % of it over a 120 s session).  :func:`od_linear_delay_s` evaluates it on the
+session's own ground and true orbits, so each session records what its draws predict beside
+what the chain measured; 30 draws' spread scatters about the population value
+``|cos theta| sqrt(2/3) od / c`` by ~13 % (1 sigma), which the report's OD rows therefore do
+not test against (:func:`.report.rows_for`).
+
 Session ``k`` of source ``s`` takes its seed from ``SeedSequence(seed, spawn_key=(s, k))``,
 so the numbers are identical serially and on any Dask cluster.  Each session runs the
 emulator into a temporary directory, correlates the recordings and compares with the truth.
@@ -159,7 +167,8 @@ def run_one(task: dict) -> dict:
         ``delay_error_s``, ``theta_error_rad``, ``phase_error_rad`` (first tone's
         differential phase) and ``phase_crlb_rad``, ``delay_sigma_s``, ``snr_db`` (the
         first tone's SNR per sample as the correlator estimates it, mean of the two
-        stations' dB), ``clock_sigma_s``, ``baseline_m`` and ``theta_rad`` (true).
+        stations' dB), ``clock_sigma_s``, ``baseline_m`` and ``theta_rad`` (true), and
+        ``od_linear_delay_s`` (:func:`od_linear_delay_s`: the OD term its draws predict).
     """
     from rings_payload.correlator.pipeline import correlate
     from rings_payload.emulator.session import generate
@@ -171,6 +180,7 @@ def run_one(task: dict) -> dict:
     with tempfile.TemporaryDirectory(prefix="rings-budget-") as tmp:
         run = generate(scn, tmp)
         s = correlate([run["collection"]]).summary(Truth.load(run["truth"]))
+    od_linear = od_linear_delay_s(run["model"], float(s["t1_s"]))
     return {
         "source": task["source"], "k": task["k"], "seed": task["seed"],
         "delay_error_s": float(s["delay_error_s"]),
@@ -181,7 +191,49 @@ def run_one(task: dict) -> dict:
         "snr_db": float(np.mean(s["tones"][0]["snr_per_sample_db"])),
         "clock_sigma_s": float(s["clock_sigma_s"]),
         "baseline_m": float(s["baseline_m"]), "theta_rad": float(s["theta_true_rad"]),
+        "od_linear_delay_s": od_linear,
     }
+
+
+def od_linear_delay_s(model, t1_s: float) -> float:
+    """The orbit-determination term of one session predicted from its own drawn errors:
+    the linearised angle error as a delay, ``B sin(theta) dtheta / c``.
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session's model (:func:`rings_payload.emulator.model.build`): its true orbits,
+        target and the ground's orbit tables.
+    t1_s : float
+        Station 1's reception time of the wavefront the angle is estimated at (s).
+
+    Returns
+    -------
+    float
+        ``cos(theta) b_hat . (dX_2(t2) - dX_1(t1)) / c`` (s), with ``dX_j`` the ground's
+        table minus the true orbit of station ``j`` at its reception time (the drawn
+        position error propagated, velocity error and table interpolation included),
+        ``b_hat`` and ``theta`` of the true wavefront; ~1e-16 s for exact orbits (the
+        table's interpolation error).
+
+    Notes
+    -----
+    The measured delay fixes ``|b| cos(theta)``; an error of the baseline's length alone
+    moves the estimated theta, ``B sin(theta) dtheta = cos(theta) dB`` (the components
+    across the baseline enter at second order, and the near field at ``B / R``).  Through the
+    whole chain a session's ``theta_error_rad B sin(theta) / c`` equals this to ~1e-4 of
+    the term's rms (``tests/budget/test_od_10m.py``).
+    """
+    from rings_payload.geometry.angle import theta_of
+    from rings_payload.geometry.lighttime import wavefront_at_station1
+
+    wf = wavefront_at_station1(model.eph_true[0], model.eph_true[1], model.target_true,
+                               np.array([t1_s]))
+    b = (wf.x2_m - wf.x1_m)[0]
+    d1 = model.eph_ground[0].position_m(wf.t1_s)[0] - wf.x1_m[0]
+    d2 = model.eph_ground[1].position_m(wf.t2_s)[0] - wf.x2_m[0]
+    return float(math.cos(theta_of(wf)[0]) * np.dot(b, d2 - d1) / np.linalg.norm(b)
+                 / C_M_PER_S)
 
 
 @dataclass
@@ -234,7 +286,10 @@ def summarise(results: list[dict]) -> dict:
     -------
     dict
         ``{source: {...}}`` for each source with results: ``n``; :class:`Spread` of
-        ``delay``, ``theta``, ``theta_as_delay`` and ``phase``; the means of ``snr_db``,
+        ``delay``, ``theta``, ``theta_as_delay`` and ``phase``, and of ``od_linear`` and
+        ``od_linear_theta`` (the OD term the sessions' drawn orbit errors predict, as a delay
+        and as the angle ``c x / (B sin theta)``; absent from results without
+        ``od_linear_delay_s``); the means of ``snr_db``,
         ``phase_crlb_rad``, ``clock_sigma_s``, ``baseline_m`` and ``theta_rad``; and the rms
         of ``delay_sigma_s``.
     """
@@ -258,4 +313,10 @@ def summarise(results: list[dict]) -> dict:
             "baseline_m": float(np.mean([x["baseline_m"] for x in r])),
             "theta_rad": float(np.mean([x["theta_rad"] for x in r])),
         }
+        if all("od_linear_delay_s" in x for x in r):
+            lin = [x["od_linear_delay_s"] for x in r]
+            out[s]["od_linear"] = Spread.of(lin)
+            out[s]["od_linear_theta"] = Spread.of(
+                [v * C_M_PER_S / (x["baseline_m"] * math.sin(x["theta_rad"]))
+                 for v, x in zip(lin, r, strict=True)])
     return out
