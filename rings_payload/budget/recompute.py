@@ -173,28 +173,79 @@ def group_delay_sigma_s(phase_sigma_rad: float, spacing_hz: float) -> float:
     return math.sqrt(2.0) * phase_sigma_rad / (2 * math.pi * spacing_hz)
 
 
+def comparison_sigma_s(scn: Scenario, gnss: str | None = None) -> float:
+    """1-sigma of one 1PPS comparison: the GNSS class's noise and the latch's quantisation.
+
+    Parameters
+    ----------
+    scn : Scenario
+        Its ``[clock]`` GNSS class (or ``gnss_sigma_s``), ``[receiver]`` rates and
+        ``timestamp_frac_bits``.
+    gnss : str, optional
+        A GNSS class of :data:`~rings_payload.clocks.gnss.GNSS_CLASSES` instead of the
+        scenario's (its ``gnss_sigma_s`` is then not used).
+
+    Returns
+    -------
+    float
+        ``hypot(sigma_gnss, q)`` (s), ``q = 2^-frac_bits / f_adc / sqrt(12)`` (``f_adc`` =
+        channel rate x CIC ratio x FIR decimation: the uniform quantisation of the latch);
+        class ``none`` counts as noiseless comparisons (sigma 0), as do ``ideal``.
+    """
+    sigma = math.nan if gnss is not None else scn.clock.gnss_sigma_s
+    if math.isnan(sigma):
+        sigma = GNSS_CLASSES[gnss or scn.clock.gnss] or 0.0
+    rx = scn.receiver
+    fs = rx.channel_rate_hz * rx.cic_ratio * rx.fir_decimation
+    q = 2.0 ** -rx.timestamp_frac_bits / fs / math.sqrt(12.0)
+    return math.hypot(sigma, q)
+
+
+def differential_clock_residual_s(h: dict, sigma_s: float, duration_s: float,
+                                  comparison_span_s: float) -> float:
+    """Predicted differential clock residual of two like stations after the GNSS fit.
+
+    Parameters
+    ----------
+    h : dict
+        ``{alpha: h_alpha}`` of each station's clock (:mod:`rings_payload.clocks.presets`).
+    sigma_s : float
+        1-sigma of one comparison (:func:`comparison_sigma_s`).
+    duration_s : float
+        Session length.
+    comparison_span_s : float
+        The span of the recorded comparisons, which caps the correction interval.
+
+    Returns
+    -------
+    float
+        ``sqrt(2) x`` :func:`~rings_payload.clocks.gnss.predicted_residual_s` (s) at the
+        best correction interval (:func:`~rings_payload.clocks.gnss.best_window_s`), capped
+        at ``comparison_span_s``.
+    """
+    w = min(best_window_s(h, sigma_s, duration_s), comparison_span_s)
+    return math.sqrt(2.0) * predicted_residual_s(h, sigma_s, w, duration_s)
+
+
 def clock_residual_s(scn: Scenario) -> float:
     """Predicted differential clock residual after the GNSS fit (both stations alike).
 
     Parameters
     ----------
     scn : Scenario
-        Its ``[clock]`` preset and GNSS class (or ``gnss_sigma_s``), and the duration.
+        Its ``[clock]`` preset and GNSS class (or ``gnss_sigma_s``), the latch's
+        quantisation, and the duration.
 
     Returns
     -------
     float
-        ``sqrt(2) x`` :func:`~rings_payload.clocks.gnss.predicted_residual_s` (s) at the
-        best correction interval, capped at the span of the recorded comparisons
-        (``duration_s + 2 pps_margin_s``); GNSS class ``none`` counts as noiseless
-        comparisons (sigma 0).
+        :func:`differential_clock_residual_s` of the preset with
+        :func:`comparison_sigma_s`, the correction interval capped at the span of the
+        recorded comparisons (``duration_s + 2 pps_margin_s``).
     """
     h = clock_presets.get(scn.clock.preset, "[clock].preset").h
-    sigma = scn.clock.gnss_sigma_s
-    if math.isnan(sigma):
-        sigma = GNSS_CLASSES[scn.clock.gnss] or 0.0
-    w = min(best_window_s(h, sigma, scn.duration_s), _comparison_span_s(scn))
-    return math.sqrt(2.0) * predicted_residual_s(h, sigma, w, scn.duration_s)
+    return differential_clock_residual_s(h, comparison_sigma_s(scn), scn.duration_s,
+                                         _comparison_span_s(scn))
 
 
 def _comparison_span_s(scn: Scenario) -> float:
@@ -215,20 +266,48 @@ def gnss_timestamp_s(scn: Scenario) -> float:
     Returns
     -------
     float
-        ``sqrt(2) x`` the one-station residual (s) of white comparisons of sigma
-        ``hypot(sigma_gnss, q)``, ``q = 2^-frac_bits / f_adc / sqrt(12)`` (``f_adc`` =
-        channel rate x CIC ratio x FIR decimation), at the best window capped as in
-        :func:`clock_residual_s`.
+        :func:`differential_clock_residual_s` of a noiseless clock with
+        :func:`comparison_sigma_s`, the window capped as in :func:`clock_residual_s`.
     """
-    sigma = scn.clock.gnss_sigma_s
-    if math.isnan(sigma):
-        sigma = GNSS_CLASSES[scn.clock.gnss] or 0.0
-    rx = scn.receiver
-    fs = rx.channel_rate_hz * rx.cic_ratio * rx.fir_decimation
-    q = 2.0 ** -rx.timestamp_frac_bits / fs / math.sqrt(12.0)
-    s = math.hypot(sigma, q)
-    w = min(best_window_s({}, s, scn.duration_s), _comparison_span_s(scn))
-    return math.sqrt(2.0) * predicted_residual_s({}, s, w, scn.duration_s)
+    return differential_clock_residual_s({}, comparison_sigma_s(scn), scn.duration_s,
+                                         _comparison_span_s(scn))
+
+
+def plan_delay_sigma_s(freqs_hz, phase_sigmas_rad) -> float:
+    """Group-delay sigma of a tone plan: the weighted least-squares slope of phase against
+    frequency, as the correlator's GLS forms it (:mod:`rings_payload.correlator.ambiguity`).
+
+    Parameters
+    ----------
+    freqs_hz : sequence of float
+        The tones' sky frequencies (at least two distinct).
+    phase_sigmas_rad : sequence of float
+        Each tone's differential phase sigma (independent between tones).
+
+    Returns
+    -------
+    float
+        ``(4 pi^2 sum_k w_k (f_k - fbar)^2)^(-1/2)`` (s) with ``w_k = sigma_k^-2`` and
+        ``fbar`` the ``w``-weighted mean frequency.  For two tones of equal sigma this is
+        :func:`group_delay_sigma_s` of their spacing.
+
+    Notes
+    -----
+    The correlator fits the phases relative to a reference tone, ``dd_k = D_k - D_ref``,
+    with their covariance (``var_k + var_ref`` on the diagonal, ``var_ref`` off it); that
+    GLS slope is the weighted slope over all tones' ``D_k`` with a free offset, whose
+    variance is the expression above.
+
+    Examples
+    --------
+    >>> s2 = plan_delay_sigma_s([0.0, 1e5], [1e-3, 1e-3])
+    >>> bool(abs(s2 / group_delay_sigma_s(1e-3, 1e5) - 1) < 1e-12)
+    True
+    """
+    f = np.asarray(freqs_hz, dtype=float)
+    w = 1.0 / np.square(np.asarray(phase_sigmas_rad, dtype=float))
+    fbar = float(np.sum(w * f) / np.sum(w))
+    return 1.0 / (2 * math.pi * math.sqrt(float(np.sum(w * (f - fbar) ** 2))))
 
 
 def od_equivalent_delay_s(od_m: float, theta_rad: float) -> float:
@@ -275,6 +354,125 @@ def od_angle_rad(od_m: float, baseline_m: float, theta_rad: float) -> float:
         rad (:func:`od_equivalent_delay_s` times ``c / (B sin theta)``).
     """
     return abs(1.0 / math.tan(theta_rad)) * od_m * math.sqrt(2.0 / 3.0) / baseline_m
+
+
+#: Table 2's terms the emulator does not model, as printed for the satellite column (s)
+UNMODELLED_S = {key: g * 1e-9 for key, name in (("dispersive", "Dispersive Phase"),
+                                                ("eop", "Earth Orientation"),
+                                                ("plasma", "Solar Plasma Effects"))
+                for n, _, g in TABLE2_NS if n == name}
+
+#: the angle model's terms (delay-equivalent), the modelled ones first
+TERMS = ("snr", "clock", "od", *UNMODELLED_S)
+
+
+def tone_phase_crlb_rad(link, freq_hz: float, power_fraction: float, n_samples: float,
+                        ranges_m, sample_rate_hz: float) -> float:
+    """Differential phase CRLB of one tone seen by the stations at ``ranges_m``.
+
+    Parameters
+    ----------
+    link : Link
+        The scenario's ``[link]`` (EIRP, receive gain and noise temperature).
+    freq_hz, power_fraction : float
+        The tone's sky frequency and share of the transmitted power.
+    n_samples : float
+        Samples integrated per station.
+    ranges_m : sequence of float
+        Each station's link range (:func:`rings_payload.emulator.model.link_ranges_m`).
+    sample_rate_hz : float
+        The channel rate (the noise bandwidth of one sample).
+
+    Returns
+    -------
+    float
+        ``sqrt(sum_j 1 / (2 N SNR_j))`` (rad), the correlator's bound
+        (:meth:`rings_payload.emulator.truth.Truth.crlb_phase_rad`), with ``SNR_j`` from
+        :func:`~rings_payload.signal.linkbudget.link_budget` at the tone's frequency.
+    """
+    return math.sqrt(sum(
+        1.0 / (2.0 * n_samples * undb(link_budget(link, freq_hz, r, sample_rate_hz,
+                                                  power_fraction).snr_per_sample_db))
+        for r in ranges_m))
+
+
+def snr_delay_s(link, freqs_hz, power_fractions, n_samples: float, ranges_m,
+                sample_rate_hz: float) -> float:
+    """The SNR term as a delay: :func:`plan_delay_sigma_s` of the tone plan, each tone's
+    sigma its :func:`tone_phase_crlb_rad`.
+
+    Parameters
+    ----------
+    link : Link
+        The ``[link]`` section.
+    freqs_hz, power_fractions : sequence of float
+        The tone plan.
+    n_samples : float
+        Samples per station and tone.
+    ranges_m : sequence of float
+        The stations' link ranges.
+    sample_rate_hz : float
+        The channel rate.
+
+    Returns
+    -------
+    float
+        Seconds.
+    """
+    sig = [tone_phase_crlb_rad(link, f, q, n_samples, ranges_m, sample_rate_hz)
+           for f, q in zip(freqs_hz, power_fractions, strict=True)]
+    return plan_delay_sigma_s(freqs_hz, sig)
+
+
+def angle_terms_s(scn: Scenario, geom: tuple[float, float],
+                  ranges_m: list[float] | None = None) -> dict:
+    """The delay-equivalent terms of the angle error (:data:`TERMS`) for a scenario.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The design: tone plan, link, duration, clock preset and GNSS class, OD error.
+    geom : tuple of float
+        ``(baseline_m, theta_rad)`` (:func:`geometry`).
+    ranges_m : list of float, optional
+        The stations' link ranges (None: computed).
+
+    Returns
+    -------
+    dict
+        ``snr`` (:func:`snr_delay_s`), ``clock`` (:func:`clock_residual_s`), ``od``
+        (:func:`od_equivalent_delay_s` of station 1's ``od_error_m``) and the unmodelled
+        :data:`UNMODELLED_S` as printed, in seconds.
+    """
+    from rings_payload.emulator.model import link_ranges_m
+
+    ranges_m = link_ranges_m(scn) if ranges_m is None else ranges_m
+    fs = scn.receiver.channel_rate_hz
+    out = {"snr": snr_delay_s(scn.link, [t.freq_hz for t in scn.tones],
+                              [t.power_fraction for t in scn.tones], scn.duration_s * fs,
+                              ranges_m, fs),
+           "clock": clock_residual_s(scn),
+           "od": od_equivalent_delay_s(scn.stations[0].od_error_m, geom[1])}
+    return {**out, **UNMODELLED_S}
+
+
+def angle_from_terms_rad(terms_s: dict, baseline_m: float, theta_rad: float) -> float:
+    """``c sqrt(sum tau_i^2) / (B sin theta)`` (paper Sec. 4.6).
+
+    Parameters
+    ----------
+    terms_s : dict
+        Delay-equivalent terms (s).
+    baseline_m, theta_rad : float
+        The geometry.
+
+    Returns
+    -------
+    float
+        The angle error (rad).
+    """
+    rss = math.sqrt(sum(v * v for v in terms_s.values()))
+    return C_M_PER_S * rss / (baseline_m * math.sin(theta_rad))
 
 
 def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
@@ -346,15 +544,19 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     span_needed = math.sqrt(2) * c2 / (2 * math.pi * STATED["snr_table_s"])
     span_needed_p = math.sqrt(2) * F["snr.crlb_2min"].paper / (
         2 * math.pi * STATED["snr_table_s"])
-    out["table.snr"] = (group_delay_sigma_s(c2, df),
+    terms = angle_terms_s(scn, (b_m, th), ranges)
+    out["table.snr"] = (terms["snr"],
                         f"group delay over the {df / 1e3:g} kHz span; the paper's 30 ps needs "
                         f"a {span_needed / 1e6:.1f} MHz span at this SNR "
                         f"({span_needed_p / 1e6:.1f} MHz with its 0.0054 rad): Delta-DOR "
                         "tones, not the 100 kHz dual frequency")
-    wide = WIDE_PLAN_OFFSETS_HZ[-1] - WIDE_PLAN_OFFSETS_HZ[0]
+    wide = [f0 + d for d in WIDE_PLAN_OFFSETS_HZ]
     plan = ", +".join(f"{d / 1e6:g}" for d in WIDE_PLAN_OFFSETS_HZ[1:])
-    out["table.snr_wide"] = (group_delay_sigma_s(c2, wide),
-                             f"tones at +{plan} MHz from the carrier (ladder ratio 20)")
+    out["table.snr_wide"] = (snr_delay_s(scn.link, wide, [scn.tones[0].power_fraction] * 4,
+                                         n2, ranges, fs),
+                             f"tones at +{plan} MHz from the carrier (ladder ratio 20), the "
+                             f"GLS over all four ({group_delay_sigma_s(c2, wide[-1] - f0):.3g} s "
+                             "from the widest pair alone)")
     # clocks
     rb = clock_presets.get(scn.clock.preset, "[clock].preset")
     sy = float(sigma_y(rb.h, 1000.0)) if rb.h else 0.0
@@ -398,17 +600,15 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     for m in STATED["od_ordinary_range_m"]:
         out[f"od.ordinary_{m:g}m"] = (od_equivalent_delay_s(m, th),
                                       "|cos theta| sqrt(2/3) od / c")
-    # RSS and angle: the modelled terms recomputed, the unmodelled ones as printed
-    unmodelled = [p for name, _, p in TABLE2_NS
-                  if name in ("Dispersive Phase", "Earth Orientation", "Solar Plasma Effects")]
-    terms = [out["table.snr"][0], out["table.clock"][0], od / C_M_PER_S] + [
-        v * 1e-9 for v in unmodelled]
-    rss = math.sqrt(sum(t * t for t in terms))
-    out["table.rss"] = (rss, "modelled terms recomputed (SNR, clock, OD), dispersive, Earth "
+    # RSS and angle: the modelled terms as the project models them, the others as printed
+    rss = math.sqrt(sum(t * t for t in terms.values()))
+    out["table.rss"] = (rss, f"SNR, clock and OD as modelled here (OD "
+                             f"{terms['od'] * 1e9:.3f} ns from the geometry, not the "
+                             f"{od / C_M_PER_S * 1e9:.3f} ns of dB/c), dispersive, Earth "
                              "orientation and plasma as printed")
     paper_rss = math.sqrt(sum(g * g for _, _, g in TABLE2_NS if g is not None)) * 1e-9
     b_implied = TABLE2_RSS_NS[1] * 1e-9 * C_M_PER_S / (TABLE2_ANGLE_NRAD[1] * 1e-9)
-    out["table.angle"] = (C_M_PER_S * rss / (b_m * math.sin(th)),
+    out["table.angle"] = (angle_from_terms_rad(terms, b_m, th),
                           f"c RSS / (B sin theta) with B = {b_m / 1e3:,.0f} km, theta = "
                           f"{math.degrees(th):.1f} deg; the paper's 1.044 ns -> 3.73 nrad "
                           f"implies B sin theta = {b_implied / 1e3:,.0f} km")

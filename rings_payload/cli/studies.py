@@ -1,5 +1,5 @@
 """Analysis commands: ``clock``, ``clock-study``, ``availability``, ``campaign``, ``paper``,
-``budget``, ``bench``.
+``budget``, ``trade``, ``bench``.
 
 Size: over 400 lines with the options' numpydoc; the commands stay thin (parse, call,
 print), one per study.
@@ -383,6 +383,98 @@ def budget_cmd(sessions, scenario_file, receiver, out, as_json, scheduler, worke
     click.echo(f"RINGS error budget: {sc.source}, {sessions} sessions per source "
                f"({res['meta']['receiver']} receiver, {res['meta']['scheduler']})")
     click.echo(report.markdown(res["rows"]))
+    click.echo("wrote " + ", ".join(str(p) for p in paths))
+
+
+# ----------------------------------------------------------------------------- trade
+def _targets(values) -> list[float]:
+    """``--target-nrad`` values (repeated, or comma-separated) as positive floats."""
+    out = []
+    for v in values:
+        for part in str(v).split(","):
+            try:
+                x = float(part)
+            except ValueError:
+                x = math.nan
+            if not (math.isfinite(x) and 0.0 < x < 1e6):
+                raise RingsError(f"--target-nrad = {part!r}: accepted: a positive number of "
+                                 "nrad below 1e6 (repeat the option, or separate with commas)")
+            out.append(x)
+    return out
+
+
+@main.command("trade")
+@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="scenario (default: the embedded paper case)")
+@click.option("--target-nrad", "targets", multiple=True, default=("1.0", "3.73"),
+              show_default=True, help="target angle accuracy, nrad (repeat, or 1.0,3.73)")
+@click.option("--mc-points", type=click.IntRange(0, 64), default=4, show_default=True,
+              help="Monte Carlo points through the whole chain (0: none; otherwise at least "
+                   "one per target)")
+@click.option("--mc-sessions", type=click.IntRange(2, 100000), default=40, show_default=True,
+              help="sessions per Monte Carlo point")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("trade-output"), show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="print the results as one JSON object")
+@click.option("--scheduler", default=None, help="dask scheduler address, e.g. tcp://HOST:8786 "
+              "(default: a local cluster)")
+@click.option("--workers", type=click.IntRange(0, 256), default=2, show_default=True,
+              help="local cluster workers (0: run serially, no Dask)")
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
+@click.option("--force", is_flag=True, help="overwrite existing outputs")
+@click.option("--quiet", is_flag=True, help="no progress bar")
+def trade_cmd(scenario_file, targets, mc_points, mc_sessions, out, as_json, scheduler,
+              workers, seed, force, quiet):
+    """What it takes to reach an angle accuracy: sweeps, requirement sets, Monte Carlo.
+
+    \f
+    Parameters
+    ----------
+    scenario_file : Path or None
+        ``--scenario`` (default: the embedded paper case).
+    targets : tuple of str
+        ``--target-nrad``: the targets (repeated or comma-separated).
+    mc_points : int
+        ``--mc-points``: Monte Carlo points (0: none).
+    mc_sessions : int
+        ``--mc-sessions``: sessions per point.
+    out : Path
+        ``--out``: the output folder.
+    as_json : bool
+        ``--json``: print ``{"requirements", "cheapest", "grid", "mc_checks", "default",
+        "meta"}``.
+    scheduler : str or None
+        ``--scheduler``: a Dask scheduler address.
+    workers : int
+        ``--workers``: local cluster workers (0: serial).
+    seed : int
+        ``--seed``: the Monte Carlo's seed.
+    force : bool
+        ``--force``: overwrite existing outputs.
+    quiet : bool
+        ``--quiet``: no progress bar.
+    """
+    from rings_payload.studies import trade_output as to
+    from rings_payload.util.atomic import refuse_existing
+
+    tg = _targets(targets)
+    if 0 < mc_points < len(tg):
+        raise RingsError(f"--mc-points = {mc_points}: fewer than the {len(tg)} targets; "
+                         f"accepted: 0 (no Monte Carlo) or at least {len(tg)}")
+    refuse_existing([out / n for n in to.OUTPUTS], force)
+    sc = load_scenario(scenario_file, None)
+    with progress(mc_points * mc_sessions, "trade Monte Carlo sessions",
+                  quiet or as_json) as bar:
+        res = to.run(sc, tg, mc_points=mc_points, mc_sessions=mc_sessions, seed=seed,
+                     scheduler=scheduler, workers=workers, progress=bar.update)
+    paths = to.write(out, res, force)
+    if as_json:
+        click.echo(json.dumps({k: v for k, v in res.items() if k != "contour"},
+                              default=float))
+        return
+    click.echo(f"RINGS trade: {sc.source}, targets "
+               + ", ".join(f"{t:g}" for t in tg) + " nrad")
+    click.echo(to.markdown(res))
     click.echo("wrote " + ", ".join(str(p) for p in paths))
 
 
