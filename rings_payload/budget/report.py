@@ -22,7 +22,14 @@ import numpy as np
 from rings_payload import __version__
 from rings_payload.budget import montecarlo as mc
 from rings_payload.budget.figures import FIGURES, Figure
-from rings_payload.budget.recompute import geometry, od_angle_rad, od_equivalent_delay_s, recompute
+from rings_payload.budget.recompute import (
+    angle_from_terms_rad,
+    angle_terms_s,
+    geometry,
+    od_angle_rad,
+    od_equivalent_delay_s,
+    recompute,
+)
 from rings_payload.scenario import Scenario
 from rings_payload.util import jsontext
 from rings_payload.util.atomic import atomic_path, refuse_existing, write_text_atomic
@@ -92,7 +99,10 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
     summary: for the OD rows the spread their sessions' drawn orbit errors give,
     :func:`_od_predicted_for_the_draws`, the population value in the note), and for
     ``budget.rss_of_parts`` the all-on measurement (its ``measured`` the RSS of the
-    ``snr``, ``clock`` and ``od`` spreads, its interval the RSS of their bounds).
+    ``snr``, ``clock`` and ``od`` spreads, its interval the RSS of their bounds).  For
+    ``table.rss`` and ``table.angle`` (measured with everything on) it is the model's
+    modelled part (:func:`.recompute.angle_terms_s`: SNR, clock, OD -- the draws' OD term
+    where the all-on sessions carry it), without the unmodelled printed terms.
     ``check`` is ``consistent`` when ``predicted`` lies in ``measured_ci95``.
     """
     geom = geometry(scn)
@@ -126,6 +136,15 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
     for m in (10, 100):
         by[f"od.ordinary_{m}m"]["predicted"] = od_equivalent_delay_s(float(m), th)
     _od_predicted_for_the_draws(by, summary)
+    # the all-on rows: the modelled terms only (the emulator has no dispersive, Earth
+    # orientation or plasma error), the OD term the draws' where the sessions carry it
+    terms = angle_terms_s(scn, geom)
+    od_all = summary.get("all", {}).get("od_linear") if summary else None
+    if od_all is not None:
+        terms["od"] = od_all.std
+    modelled = {k: terms[k] for k in ("snr", "clock", "od")}
+    by["table.rss"]["predicted"] = math.sqrt(sum(v * v for v in modelled.values()))
+    by["table.angle"]["predicted"] = angle_from_terms_rad(modelled, *geom)
     if summary is not None and all(s in summary for s in ("snr", "clock", "od")):
         parts = [summary[s]["theta_as_delay"] for s in ("snr", "clock", "od")]
         r = by["budget.rss_of_parts"]
