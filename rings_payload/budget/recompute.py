@@ -516,7 +516,7 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     out: dict = {}
 
     out["link.received_power"] = (lb.received_power_dbw, f"Friis on the scenario's link inputs "
-                                  f"at {scn.stations[0].id}'s range {ranges[0]:.4g} m")
+                                  f"at {scn.stations[0].id}'s range {ranges[0]:.6g} m")
     out["link.noise_power"] = (lb.noise_power_dbw, "k T_op BW")
     s_needed = F["link.snr"].paper + lb.noise_power_dbw
     out["link.snr"] = (lb.snr_db, f"the paper's SNR needs S = {s_needed:.1f} dBW, i.e. "

@@ -69,8 +69,11 @@ def write_report(out_dir: Path, force: bool = False, quick: bool = False) -> Pat
     In order: the link-budget rows (:func:`link_rows`), the 2030 availability
     (:mod:`.availability`), the Doppler table with measurements
     (:func:`.paper.doppler_table`), four angle runs (theta ~ 22 and 72 deg at 100 Hz and
-    1 kHz) and the clock study of ``paper-rb`` with plain GNSS at 32 GHz (into
-    ``out_dir / "clock"``).
+    1 kHz), the clock study of ``paper-rb`` with plain GNSS at 32 GHz (into
+    ``out_dir / "clock"``), the measured error budget (:func:`_budget_section`, into
+    ``out_dir / "budget"``) and what 1 nrad and 3.73 nrad take (:func:`_trade_section`,
+    into ``out_dir / "trade"``); ``quick`` also means :data:`BUDGET_SESSIONS` and
+    :data:`TRADE_MC`'s smaller Monte Carlos.
     """
     import matplotlib
 
@@ -149,10 +152,9 @@ def write_report(out_dir: Path, force: bool = False, quick: bool = False) -> Pat
     md += ["## Clock terms (Sec. 4.3)", "",
            "The paper's Rb (sigma_y = 1e-12 as a flicker floor), plain GNSS 1PPS (3 ns), "
            "120 s sessions:", "", clock_study.claims_markdown(cs["claims"]),
-           "![residual](clock/residual_vs_window.png)", "",
-           "## The error budget (Table 2)", "",
-           "Measured term by term through the chain by `rings budget` (docs/budget.md), "
-           "not in this report.", ""]
+           "![residual](clock/residual_vs_window.png)", ""]
+    md += _budget_section(out_dir, quick, force)
+    md += _trade_section(out_dir, quick, force)
     path = out_dir / "report.md"
     with atomic_path(path, force) as tmp:
         tmp.write_text("\n".join(md), encoding="utf-8")
@@ -161,3 +163,44 @@ def write_report(out_dir: Path, force: bool = False, quick: bool = False) -> Pat
                                    "doppler": doppler}, default=float),
                        encoding="utf-8")
     return path
+
+
+#: Monte Carlo sessions per budget source and trade point in the report (--quick, full)
+BUDGET_SESSIONS = (8, 30)
+TRADE_MC = ((2, 12), (4, 40))  # (points, sessions per point)
+
+
+def _budget_section(out_dir: Path, quick: bool, force: bool) -> list[str]:
+    """The measured error budget (Table 2) of the default scenario, term by term through the
+    chain (:mod:`rings_payload.budget`), its files in ``out_dir / "budget"``."""
+    from rings_payload.budget import report as budget
+
+    n = BUDGET_SESSIONS[0 if quick else 1]
+    sc = scenario_mod.default().replace(receiver={"model": "fast"})
+    res = budget.run(sc, n, seed=0, workers=0, doppler=False)
+    budget.write(out_dir / "budget", res["rows"], res["results"], res["meta"], force=force)
+    return ["## The error budget (Table 2)", "",
+            f"Measured by `rings budget` through the whole chain, one error source at a time, "
+            f"{n} sessions per source (fast receiver, seed 0"
+            + (", `--quick`: fewer sessions, wider intervals" if quick else "") + "). "
+            "*predicted*: the analytic value of the injected statistics; the all-on rows "
+            "predict the modelled terms only (the emulator has no dispersive, Earth-orientation "
+            "or plasma error). Files: `budget/`.", "", budget.markdown(res["rows"]), "",
+            "![budget](budget/budget.png)", ""]
+
+
+def _trade_section(out_dir: Path, quick: bool, force: bool) -> list[str]:
+    """"What RINGS needs": ``rings trade`` on the default scenario for 1 and 3.73 nrad
+    (:mod:`.trade_output`), its files in ``out_dir / "trade"``."""
+    from rings_payload.studies import trade_output as to
+
+    points, sessions = TRADE_MC[0 if quick else 1]
+    res = to.run(scenario_mod.default(), [1.0, 3.73], mc_points=points,
+                 mc_sessions=sessions, workers=0)
+    to.write(out_dir / "trade", res, force=force)
+    return ["## What RINGS needs", "",
+            "The paper's inputs give the angle above; `rings trade` sweeps the same model "
+            "over the design (docs/trade.md) and asks which designs reach 1 nrad and the "
+            f"paper's 3.73 nrad. Monte Carlo: {points} points x {sessions} sessions. "
+            "Files: `trade/`.", "", to.markdown(res), "",
+            "![contour](trade/trade_contour.png)", "", "![terms](trade/trade_terms.png)", ""]

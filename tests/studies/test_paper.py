@@ -103,8 +103,18 @@ def test_rings_paper_report(tmp_path):
     for needle in ("49.66 %", "98 %", "T = 40.0 s", "is femtoseconds", "1/10 of the stated N",
                    "300 ps at 32 GHz is 60 rad", "22 deg, 100 Hz", "72 deg, 1000 Hz"):
         assert needle in text, needle
+    # the measured budget is in the report now, and what 1 nrad takes
+    assert "not in this report" not in text
+    budget = text.split("## The error budget (Table 2)")[1].split("## What RINGS needs")[0]
+    assert "8 sessions per source" in budget and "| Table 2: angular error" in budget
+    angle = next(x for x in budget.splitlines() if x.startswith("| Table 2: angular error"))
+    measured = angle.split("|")[5].strip()  # term, unit, paper, recomputed, measured
+    assert float(measured) > 0, angle
+    needs = text.split("## What RINGS needs")[1]
+    assert "| 1 nrad |" in needs and "| 3.73 nrad |" in needs and "Monte Carlo" in needs
     for name in ("availability_24h.png", "availability_year.png", "angle_runs.png",
-                 "clock/residual_vs_window.png", "paper.json"):
+                 "clock/residual_vs_window.png", "paper.json", "budget/budget.md",
+                 "trade/trade.json", "trade/trade_contour.png"):
         assert (tmp_path / name).exists(), name
     r = CliRunner().invoke(main, ["paper", "--out", str(tmp_path), "--quick"])
     assert r.exit_code == 2 and "--force" in r.stderr
