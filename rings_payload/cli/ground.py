@@ -13,7 +13,7 @@ from rings_payload.errors import OutputExistsError, RingsError
 
 
 # ----------------------------------------------------------------------------- correlate
-def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True):
+def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_fit="auto"):
     """Tone-correlate a session and write its products (``rings correlate``, ``rings demo``).
 
     Parameters
@@ -23,13 +23,15 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True):
     truth : str or Path or None
         ``truth.h5``, read only to report errors in the summary (never by the estimator).
     out : str or Path
-        The result HDF5; the PNG of the residual phases goes beside it (``.png``).
+        The result HDF5; the PNG of what the delay comes from goes beside it (``.png``).
     force : bool
         Overwrite existing outputs.
     plot : bool
         Write the PNG.
     quiet : bool
         No progress bar (also none when stderr is not a terminal).
+    phase_fit : str
+        The tone estimator's fit (:func:`~rings_payload.correlator.pipeline.correlate`).
 
     Returns
     -------
@@ -57,7 +59,7 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True):
     tr = Truth.load(truth) if truth is not None else None
     quiet = quiet or not sys.stderr.isatty()
     with progress(1 if quiet else work_samples(inputs), "correlating", quiet) as bar:
-        res = correlate(inputs, progress=bar.update)
+        res = correlate(inputs, progress=bar.update, phase_fit=phase_fit)
     summary = jsonable(res.summary(tr))
     write_product(out, res, summary, force=force)
     if plot:
@@ -157,7 +159,7 @@ def refuse_clobbering(out, inputs) -> None:
 @click.option("--truth", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="truth.h5 from `rings generate`, to report errors")
 @click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="result HDF5 (a PNG of the residual phases is written beside it)")
+              help="result HDF5 (a PNG of what the delay comes from is written beside it)")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object")
 @click.option("--force", is_flag=True, help="overwrite existing outputs")
 @click.option("--mode", type=click.Choice(["tones", "fx"]), default="tones", show_default=True,
@@ -173,11 +175,14 @@ def refuse_clobbering(out, inputs) -> None:
               help="fx: dask scheduler address for the accumulation periods")
 @click.option("--workers", type=click.IntRange(0, 256), default=0, show_default=True,
               help="fx: local Dask workers (0: serial)")
+@click.option("--phase-fit", type=click.Choice(["auto", "line", "quadratic"]), default="auto",
+              show_default=True, help="tones: the fit of each channel's segment phases "
+                   "(auto: a quadratic where the declared a-priori errors would bias a line)")
 @click.option("--quiet", is_flag=True, help="no progress bar")
 @click.option("--max-archive-bytes", type=click.IntRange(min=1), default=None,
               help="the most a .sigmf archive may expand to (default 2 GiB)")
 def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len, scheduler,
-                  workers, quiet, max_archive_bytes):
+                  workers, phase_fit, quiet, max_archive_bytes):
     """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle.
 
     \f
@@ -206,6 +211,8 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
         ``--scheduler``, fx: a Dask scheduler address.
     workers : int
         ``--workers``, fx: local Dask workers (0: serial).
+    phase_fit : str
+        ``--phase-fit``, tones: ``auto``, ``line`` or ``quadratic``.
     quiet : bool
         ``--quiet``: no progress bar.
     max_archive_bytes : int or None
@@ -245,7 +252,8 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
                        f"{err}")
             click.echo(f"wrote {out} (visibilities) and {png}")
         return
-    _, summary = correlate_to_files(list(inputs), truth, out, force, quiet=quiet or as_json)
+    _, summary = correlate_to_files(list(inputs), truth, out, force, quiet=quiet or as_json,
+                                    phase_fit=phase_fit)
     if as_json:
         click.echo(json.dumps(summary))
     else:

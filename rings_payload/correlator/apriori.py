@@ -5,7 +5,10 @@ and the ``rings:target_apriori`` trajectory, the ground forms the same kind of d
 payload's predicts came from (:class:`~rings_payload.geometry.delaypoly.DelayPolynomial`,
 relative to a common reference) and the alignment of the two stations: station 2's reception
 ``t2'`` of the wavefront that station 1 received at ``t1`` according to the a-priori model,
-``t2' - dtau_2(t2') = t1 - dtau_1(t1)`` (equal a-priori emission times).
+``t2' - dtau_2(t2') = t1 - dtau_1(t1)`` (equal a-priori emission times), and the a-priori
+differential delay of such a pair with ``t2'`` rounded to float64
+(:meth:`GroundModel.apriori_delay_s`: ``t1 - t2'`` alone carries that rounding, up to 3.6e-15 s
+at 60 s, 0.7 mrad at 32 GHz).
 """
 
 from __future__ import annotations
@@ -98,6 +101,42 @@ class GroundModel:
         reception_times(t, a.t_lo_s, a.h_s, a.tau0_s, a.coef, b.t_lo_s, b.h_s, b.tau0_s,
                         b.coef, 5, out)
         return float(out[0]) if np.ndim(t1_s) == 0 else out.reshape(np.shape(t1_s))
+
+    def apriori_delay_s(self, t1_s: float, t2_s: float) -> float:
+        """The a-priori differential delay at ``t1_s``, exact for a rounded ``t2_s``.
+
+        Parameters
+        ----------
+        t1_s : float
+            Station 1's true reception time, s from the epoch.
+        t2_s : float
+            Station 2's reception of the same a-priori wavefront as a float64
+            (:meth:`t2_of`): rounded to its ulp, 7.1e-15 s for ``32 <= t2 < 64`` s.
+
+        Returns
+        -------
+        float
+            ``tau_ap = t1 - t2*``, ``t2*`` the exact solution of ``t2* - dtau_2(t2*) = t1 -
+            dtau_1(t1)``: ``(t1 - t2) - eps / g`` with the emission-time mismatch of the pair
+            as given, ``eps = (t1 - t2) - (dtau_1(t1) - dtau_2(t2))``, and ``g = 1 - d
+            dtau_2 / dt`` at ``t2``.
+
+        Notes
+        -----
+        ``t1 - t2`` itself is exact in float64 but carries ``t2``'s rounding: the delay it
+        gives is off by up to half an ulp of ``t2`` while the tone phases are measured at
+        ``t2`` against ``dtau_2(t2)``, a pair whose a-priori emissions differ by ``eps``.
+        A differential phase ``D = 2 pi f (g (tau_ap - tau) ...)`` referred to ``t1 - t2``
+        is then off by ``-2 pi f eps`` (3.7e-4 rad, 0.6 CRLB, in the default 120 s session;
+        growing with the epochs' ulp, so with session length).  ``eps`` is a difference of
+        two small delays (``dtau_1`` ~1e-3 s, ``dtau_2`` ~0.14 s, each ~3e-17 s in float64);
+        one step of the linearisation ``t2* = t2 + eps / g`` leaves ``eps^2`` times
+        ``d^2 dtau_2 / dt^2`` (~1e-9 s^-1): ~1e-38 s.
+        """
+        t1, t2 = float(t1_s), float(t2_s)
+        a, b = self.delay
+        eps = (t1 - t2) - (float(a(t1)[0]) - float(b(t2)[0]))
+        return (t1 - t2) - eps / (1.0 - self.delay_rate(1, t2))
 
     def delay_rate(self, j: int, t_s: float) -> float:
         """Rate of station ``j``'s a-priori delay, ``d dtau_j / dt`` at true time ``t_s``.

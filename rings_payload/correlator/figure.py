@@ -59,16 +59,20 @@ class Series:
         The fitted line's value at ``u_s = 0``.
     slope : float
         Its slope, per s.
+    curvature : float
+        The fit's quadratic coefficient, per s^2 (0 for a line: ``phase_fit``).
     """
 
     u_s: np.ndarray
     y: np.ndarray
     intercept: float
     slope: float
+    curvature: float = 0.0
 
     def line(self, u_s):
-        """The fitted line at ``u_s``: ``intercept + slope u_s``."""
-        return self.intercept + self.slope * np.asarray(u_s, dtype=float)
+        """The fit at ``u_s``: ``intercept + slope u_s + curvature u_s^2``."""
+        u = np.asarray(u_s, dtype=float)
+        return self.intercept + self.slope * u + self.curvature * u * u
 
 
 def station_phase_series(p: TonePhase) -> Series:
@@ -82,13 +86,15 @@ def station_phase_series(p: TonePhase) -> Series:
     Returns
     -------
     Series
-        ``u_s = seg_t_s - t_ev_s``; ``y = phase_rad + rate_rad_per_s u_s + seg_resid_rad``
-        (rad): the counter-rotated segment phase, continuous over the session; the line is
-        the estimator's, intercept ``phase_rad``, slope ``rate_rad_per_s``.
+        ``u_s = seg_t_s - t_ev_s``; ``y = phase_rad + rate_rad_per_s u_s +
+        curvature_rad_per_s2 u_s^2 + seg_resid_rad`` (rad): the counter-rotated segment phase,
+        continuous over the session; the fit is the estimator's, intercept ``phase_rad``,
+        slope ``rate_rad_per_s`` and curvature (0 for a line).
     """
     u = p.seg_t_s - p.t_ev_s
-    return Series(u, p.phase_rad + p.rate_rad_per_s * u + p.seg_resid_rad, p.phase_rad,
-                  p.rate_rad_per_s)
+    a2 = p.curvature_rad_per_s2
+    return Series(u, p.phase_rad + p.rate_rad_per_s * u + a2 * u * u + p.seg_resid_rad,
+                  p.phase_rad, p.rate_rad_per_s, a2)
 
 
 def _difference(a: Series, b: Series):
@@ -133,7 +139,7 @@ def differential_phase_series(result, k: int) -> Series:
     u, d = _difference(s1, s2)
     c = s1.intercept - s2.intercept
     shift = _unwrap_to(c, float(result.diff_phase_rad[k]))
-    return Series(u, d + shift, c + shift, s1.slope - s2.slope)
+    return Series(u, d + shift, c + shift, s1.slope - s2.slope, s1.curvature - s2.curvature)
 
 
 def _relative(tk: TonePhase, tr: TonePhase):
@@ -195,7 +201,8 @@ def group_delay_series(result, k: int) -> Series:
     s = tone_difference_series(result, k)
     f = result.rs.freqs_hz
     scale = -1.0 / (2 * np.pi * (f[k] - f[0]) * result.g)
-    return Series(s.u_s, s.y * scale, s.intercept * scale, s.slope * scale)
+    return Series(s.u_s, s.y * scale, s.intercept * scale, s.slope * scale,
+                  s.curvature * scale)
 
 
 @dataclass

@@ -141,23 +141,24 @@ def _epochs(gm: GroundModel, centre: float) -> tuple[float, float]:
 
 def _estimate(su: Setup, centre: float, seg_s: float,
               sample_spans: list[tuple[int, int]] | None = None,
-              progress=None) -> CorrelationResult:
+              progress=None, phase_fit: int | str = "auto") -> CorrelationResult:
     """Tone phases at the epochs about ``centre``, the ladder, the group delay, the angle
-    (``sample_spans``: per station, the file samples to use)."""
+    (``sample_spans``: per station, the file samples to use; ``phase_fit``: the tone
+    estimator's ``fit_degree``)."""
     rs, gm = su.rs, su.gm
     t1, t2 = _epochs(gm, centre)
     for (t0, t_end), t in zip(su.spans_s, (t1, t2), strict=True):
         if not t0 <= t <= t_end:
             raise RecordingError(f"the recordings do not overlap in wavefront time "
                                  f"(epoch {t:.6f} s outside [{t0:.3f}, {t_end:.3f}] s)")
-    apriori = t1 - t2
+    apriori = gm.apriori_delay_s(t1, t2)  # t1 - t2 carries t2's rounding
     g = 1.0 - gm.delay_rate(1, t2)
     phases = {}
     for (j, k), rec in rs.recs.items():
         phases[(j, k)] = estimate_tone_phase(rec, gm.delay[j], t1 if j == 0 else t2, seg_s,
                                              su.clocks[j],
                                              sample_spans[j] if sample_spans else None,
-                                             progress)
+                                             progress, phase_fit)
     nt = len(rs.freqs_hz)
     dphi = np.array([float(wrap(phases[(0, k)].phase_rad - phases[(1, k)].phase_rad))
                      for k in range(nt)])
@@ -171,8 +172,9 @@ def _estimate(su: Setup, centre: float, seg_s: float,
         r1, _ = relative_phase(phases[(0, k)], phases[(0, 0)])
         r2, _ = relative_phase(phases[(1, k)], phases[(1, 0)])
         dd[k] = float(wrap(r1 - r2))
-    ref_var = sum(phases[(j, 0)].sigma_rad ** 2 for j in range(2))
-    tone_var = {k: sum(phases[(j, k)].sigma_rad ** 2 for j in range(2)) for k in others}
+    # the relative phases fit lines (the curvature is common to the tones): their noise
+    ref_var = sum(phases[(j, 0)].line_sigma_rad ** 2 for j in range(2))
+    tone_var = {k: sum(phases[(j, k)].line_sigma_rad ** 2 for j in range(2)) for k in others}
     cov = np.array([[tone_var[k] * (k == m) + ref_var for m in others] for k in others])
     sol = solve_group_delay(rs.freqs_hz, dd, cov, apriori, sig_ap, g, 0, dphi[0], dvar[0])
     ang = solve_theta(gm.eph[0], gm.eph[1], gm.prior, t1, sol.delay_s)
@@ -186,9 +188,13 @@ def _estimate(su: Setup, centre: float, seg_s: float,
     )
 
 
+#: ``phase_fit`` values: the tone estimator's fit of the segment phases
+PHASE_FITS = {"auto": "auto", "line": 1, "quadratic": 2}
+
+
 def correlate(inputs: list[str | Path], seg_s: float = 0.1,
               clock_window_s: float | None = None, clock_order: int = 1,
-              progress=None) -> CorrelationResult:
+              progress=None, phase_fit: str = "auto") -> CorrelationResult:
     """Correlate one session in tone mode: differential delay and angle.
 
     Parameters
@@ -207,6 +213,11 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
         Degree of the clock polynomials.
     progress : callable, optional
         Told of the samples read (:func:`work_samples` of them in all).
+    phase_fit : str
+        ``"auto"`` (per channel the fit of smaller expected error for the curvature its
+        declared a-priori errors allow), ``"line"`` or ``"quadratic"``
+        (:func:`~rings_payload.correlator.tonephase.estimate_tone_phase`'s
+        ``fit_degree``; the relative phases of the ladder always fit lines).
 
     Returns
     -------
@@ -217,23 +228,29 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
     RecordingError
         The recordings do not form a baseline (:func:`gather`), do not overlap in
         wavefront time, or hold too little valid data.
+    ValueError
+        ``phase_fit`` is not one of :data:`PHASE_FITS`.
 
     Notes
     -----
     The epochs ``t1`` (station 1) and ``t2'`` (station 2, the same a-priori wavefront)
     satisfy ``t1 - t2' = tau_apriori`` and ``t1 + t2' = 2 centre``, the centre of the
-    recordings' overlap.  Per station and tone the residual phase is estimated at its
+    recordings' overlap; ``tau_apriori`` is
+    :meth:`~rings_payload.correlator.apriori.GroundModel.apriori_delay_s`, exact for the
+    float64 ``t2'``.  Per station and tone the residual phase is estimated at its
     epoch; per tone ``D_k = wrap(phase_1,k - phase_2,k)``, and the ladder uses the phases
     relative to tone 0 formed at each station before differencing,
     ``dd_k = wrap(rel_1,k - rel_2,k)``, with covariance ``var_k delta_km + var_0``
-    (``var_k`` the sum of the two stations' ``sigma_rad^2`` of tone ``k``; the relative
-    phases' own sigmas are not used).  The group delay
-    (:func:`~rings_payload.correlator.ambiguity.solve_group_delay`) is ``t1 - t2`` at the
-    epoch ``t1``: positive when station 1 receives the wavefront after station 2.
+    (``var_k`` the sum of the two stations' ``line_sigma_rad^2`` of tone ``k``: the
+    relative phases fit lines whatever ``phase_fit`` is; their own sigmas are not used).
+    The group delay (:func:`~rings_payload.correlator.ambiguity.solve_group_delay`) is
+    ``t1 - t2`` at the epoch ``t1``: positive when station 1 receives the wavefront after station 2.
     """
+    if phase_fit not in PHASE_FITS:
+        raise ValueError(f"phase_fit = {phase_fit!r}; accepted: {', '.join(PHASE_FITS)}")
     su = setup(inputs, clock_window_s, clock_order, carriers_only=True)
     centre = 0.5 * (max(s[0] for s in su.spans_s) + min(s[1] for s in su.spans_s))
-    return _estimate(su, centre, seg_s, progress=progress)
+    return _estimate(su, centre, seg_s, progress=progress, phase_fit=PHASE_FITS[phase_fit])
 
 
 def work_samples(inputs: list[str | Path]) -> int:

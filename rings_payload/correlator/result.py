@@ -27,14 +27,23 @@ def wrap(x):
     Returns
     -------
     ndarray
-        Same shape (a 0-d array for a scalar).
+        Same shape (a 0-d array for a scalar).  A phase already in [-pi, pi) is returned as
+        it is; within one turn of it (a difference of two wrapped phases) ``x -/+ 2 pi``,
+        one rounding, moved by one more turn where that left it just outside; beyond, the
+        formula above (``%`` is exact there, the product ``2 pi n`` would not be).
 
     Examples
     --------
     >>> float(wrap(3 * np.pi / 2))
     -1.5707963267948966
+    >>> float(wrap(0.1)) == 0.1
+    True
     """
-    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
+    x = np.asarray(x, dtype=float)
+    y = np.where(x >= np.pi, x - 2 * np.pi, x + 2 * np.pi)
+    y = np.where(y >= np.pi, y - 2 * np.pi, np.where(y < -np.pi, y + 2 * np.pi, y))
+    far = (x + np.pi) % (2 * np.pi) - np.pi
+    return np.where((x >= -np.pi) & (x < np.pi), x, np.where(np.abs(x) < 3 * np.pi, y, far))
 
 
 @dataclass
@@ -116,9 +125,14 @@ class CorrelationResult:
         -------
         dict
             The delay and angle with their sigmas, the ladder, the clock estimates, per
-            tone the differential phases, SNRs (dB, ``snr_per_sample``) and residual rates
-            (Hz), and the data loss per channel; ``epoch_utc`` (``rings:time``) is the UTC
-            instant that ``t1_s``, ``t2_s`` and every other time counts from.
+            tone the differential phases, each station's absolute residual phase
+            (``phase_rad``, at its epoch, the NCO table's mean phase removed:
+            :attr:`~rings_payload.correlator.tonephase.TonePhase.phase_rad`) and its sigma,
+            the fit each used (``phase_fit``, ``line`` or ``quadratic``), the line's
+            curvature-bias scale and the NCO table's mean phase removed,
+            SNRs (dB, ``snr_per_sample``) and residual rates (Hz), and the data loss per
+            channel; ``epoch_utc`` (``rings:time``) is the UTC instant that ``t1_s``,
+            ``t2_s`` and every other time counts from.
 
         Notes
         -----
@@ -127,6 +141,9 @@ class CorrelationResult:
         ``tone_phase_crlb_rad`` is ``sqrt(sum_j 1 / (2 N_j SNR_j kappa_j))`` over the two
         stations' reference-tone estimates; with ``truth`` it is replaced by the CRLB from
         the true link budget (:meth:`~rings_payload.emulator.truth.Truth.crlb_phase_rad`).
+        Both, and each tone's ``crlb_rad``, are for the fit used: times the ratio of its
+        sigma to the line's (1 for lines; 1.5 for a quadratic on a uniform span, the bound
+        of a phase whose curvature is unknown).
         ``clock_residual_s`` is the intercept at ``t_ev`` of the least-squares line through
         ``x - x_hat`` over the reference tone's segment times (what the phase fit sees).
         ``diff_phase_error_rad`` is ``wrap(D_k - 2 pi f_k g (apriori_delay_s - delay_true))``.
@@ -174,14 +191,19 @@ class CorrelationResult:
         n_ref = [self.phases[(j, 0)].n_samples for j in range(2)]
         snr_ref = [self.phases[(j, 0)].snr_per_sample * self.phases[(j, 0)].kappa
                    for j in range(2)]  # the white-equivalent SNR that sets the phase noise
-        d["tone_phase_crlb_rad"] = math.sqrt(sum(1 / (2 * n * q) for n, q in zip(n_ref, snr_ref,
-                                                                                 strict=True)))
+        d["tone_phase_crlb_rad"] = math.sqrt(sum(1 / (2 * n * q) for n, q in zip(
+            n_ref, snr_ref, strict=True))) * self._fit_factor(0)
         for k, name in enumerate(self.rs.tone_names):
             p1, p2 = self.phases[(0, k)], self.phases[(1, k)]
             d["tones"].append({
                 "name": name, "freq_hz": self.rs.freqs_hz[k],
                 "diff_phase_rad": float(self.diff_phase_rad[k]),
                 "diff_phase_sigma_rad": float(self.diff_sigma_rad[k]),
+                "phase_rad": [p.phase_rad for p in (p1, p2)],
+                "phase_sigma_rad": [p.sigma_rad for p in (p1, p2)],
+                "phase_fit": [("line", "quadratic")[p.fit_degree - 1] for p in (p1, p2)],
+                "curvature_bias_scale_rad": [p.curvature_bias_scale_rad for p in (p1, p2)],
+                "nco_table_phase_rad": [p.nco_mean_phase_rad for p in (p1, p2)],
                 "snr_per_sample_db": [10 * math.log10(p.snr_per_sample) for p in (p1, p2)],
                 "residual_rate_hz": [p.rate_rad_per_s / (2 * np.pi) for p in (p1, p2)],
                 "n_samples": [p1.n_samples, p2.n_samples],
@@ -207,9 +229,18 @@ class CorrelationResult:
             d["clock_differential_residual_s"] = res[0] - res[1]
             ids = self.rs.station_ids
             d["tone_phase_crlb_rad"] = truth.crlb_phase_rad(
-                ids, self.rs.tone_names[0], min(n_ref))
+                ids, self.rs.tone_names[0], min(n_ref)) * self._fit_factor(0)
             for k, t in enumerate(d["tones"]):
                 true_d = 2 * np.pi * self.rs.freqs_hz[k] * self.g * (self.apriori_delay_s - dt)
                 t["diff_phase_error_rad"] = float(wrap(self.diff_phase_rad[k] - true_d))
-                t["crlb_rad"] = truth.crlb_phase_rad(ids, t["name"], min(t["n_samples"]))
+                t["crlb_rad"] = truth.crlb_phase_rad(ids, t["name"],
+                                                     min(t["n_samples"])) * self._fit_factor(k)
         return d
+
+    def _fit_factor(self, k: int) -> float:
+        """Tone ``k``'s differential-phase sigma over what line fits would give: the
+        CRLB's factor for the fit used (1 for lines; ~1.5 for quadratics, the bound of a
+        phase whose curvature is unknown)."""
+        p = [self.phases[(j, k)] for j in range(2)]
+        line = sum(x.line_sigma_rad ** 2 for x in p)
+        return math.sqrt(sum(x.sigma_rad ** 2 for x in p) / line) if line > 0 else 1.0

@@ -107,7 +107,7 @@ def test_refuses_mismatched_sets(default_run, tmp_path):
 def test_formal_phase_sigma_formula_matches_design(noiseless_run):
     """The per-station phase sigma at an off-centre epoch grows as
     sqrt(1/N + (t - tbar)^2 / S_tt); evaluating at the centre gives 1/(2 N SNR)."""
-    res = correlate([noiseless_run["collection"]])
+    res = correlate([noiseless_run["collection"]], phase_fit="line")
     p = res.phases[(0, 0)]
     t = p.seg_t_s
     n = p.n_samples
@@ -116,6 +116,11 @@ def test_formal_phase_sigma_formula_matches_design(noiseless_run):
     stt = np.sum(w * (t - tbar) ** 2)
     want = math.sqrt((1 / n + (p.t_ev_s - tbar) ** 2 / stt) / (2 * p.snr_per_sample))
     assert p.sigma_rad == pytest.approx(want, rel=1e-6)
+    # where auto takes the quadratic (the declared prior errors here), the line's sigma is
+    # kept for the ladder, and the quadratic's is 9/4 of its variance at the span's centre
+    q = correlate([noiseless_run["collection"]]).phases[(0, 0)]
+    assert q.fit_degree == 2 and q.line_sigma_rad == pytest.approx(want, rel=1e-6)
+    assert q.sigma_rad / q.line_sigma_rad == pytest.approx(1.5, rel=2e-3)
 
 
 def test_telemetry_on_a_tone_leaves_a_residual_carrier_of_cos2_m(tmp_path):

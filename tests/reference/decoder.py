@@ -17,6 +17,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 C_LIGHT = 299_792_458.0
+GM = 3.986_004_418e14  # m^3/s^2, the value step 6 gives
 DTYPES = {"ci16_le": "<i2", "ci8": "i1", "cf32_le": "<f4", "cf64_le": "<f8"}
 
 
@@ -305,7 +306,8 @@ def tone(ch: Channel, clock: Clock, dtau, t_ev: float) -> dict:
     w0 = 2 * np.pi * nu * ch.fs / L
     S = sums(z * np.exp(-1j * w0 * (t_hat - t_ev)))
     tt = t_s - t_ev
-    a0, a1 = wls_line(tt, np.unwrap(np.angle(S)), n)
+    ph = np.unwrap(np.angle(S))
+    a0, a1 = wls_line(tt, ph, n)
     # was a gap (now stated): step 7 does not say which pass's S; the second pass's (derotated by
     # w0)
     # matches the correlator, the first pass's loses ~7 % of the SNR at the demo's 0.3 Hz.
@@ -315,8 +317,24 @@ def tone(ch: Channel, clock: Clock, dtau, t_ev: float) -> dict:
     tbar = np.sum(n * tt) / N
     design = 1 / N + tbar**2 / np.sum(n * (tt - tbar) ** 2)
     kappa = ch.meta["rings:receiver"].get("noise_variance_ratio", 1.0)
-    return dict(seg=seg, S=S, n=n, t=t_s, w0=w0, phase=a0, rate=w0 + a1, snr=snr,
-                var=design / (2 * snr * kappa))
+    line_var = design / (2 * snr * kappa)
+    # step 6, line or quadratic: the line's bias for the curvature the declared errors allow
+    eph, tgt = ch.meta.get("rings:ephemeris"), ch.meta.get("rings:target_apriori")
+    a2_max = 0.0
+    if eph and tgt:
+        r = float(np.mean(np.linalg.norm(np.asarray(eph["pos_m"], dtype=float), axis=1)))
+        a2_max = np.pi * f_k * (GM / r**2 * tgt.get("direction_sigma_rad", 0.0)
+                                + 2 * GM / r**3 * eph.get("sigma_m", 0.0)) / C_LIGHT
+    b = abs(wls_line(tt, tt * tt, n)[0]) * a2_max
+    X = np.column_stack([np.ones_like(tt), tt, tt * tt])
+    design2 = float(np.linalg.inv(X.T @ (n[:, None] * X))[0, 0])
+    var = line_var
+    if b * b > (design2 - design) / (2 * snr * kappa):
+        sw = np.sqrt(n)
+        a0, a1 = np.linalg.lstsq(sw[:, None] * X, sw * ph, rcond=None)[0][:2]
+        var = design2 / (2 * snr * kappa)
+    return dict(seg=seg, S=S, n=n, t=t_s, w0=w0, phase=float(a0), rate=w0 + a1, snr=snr,
+                var=var, line_var=line_var)
 
 
 def relative_phase(tk: dict, tr: dict, t_ev: float) -> float:
@@ -365,8 +383,10 @@ def decode(path, h_by_clock: dict | None = None) -> dict:
     # 3. a-priori delay, epochs, g and the baseline
     ap = Apriori([c.meta["rings:ephemeris"] for c in refs], refs[0].meta["rings:target_apriori"])
     t_ev = ap.epochs(T_c)
-    tau_ap = t_ev[0] - t_ev[1]
     g = 1.0 - float(ap.rho(1, t_ev[1])[1])
+    # t2' is a rounded float64: the delay of the pair as it is (step 3, rounding of t2')
+    eps = (t_ev[0] - t_ev[1]) - float(ap.dtau(0, t_ev[0]) - ap.dtau(1, t_ev[1]))
+    tau_ap = (t_ev[0] - t_ev[1]) - eps / g
     # "The a-priori baseline at t1" (step 9) is |X2(t1) - X1(t1)|; the product's
     # baseline_m is model.md's b = X2(t2') - X1(t1) (1 mm longer in the demo).
     B = float(np.linalg.norm(ap.position(1, t_ev[0]) - ap.position(0, t_ev[0])))
@@ -376,7 +396,7 @@ def decode(path, h_by_clock: dict | None = None) -> dict:
            for (j, k), ch in by.items()}
     # 8. relative phases, differenced between the stations
     f = {k: by[(0, k)].meta["rings:sky_freq_hz"] for k in tones}
-    var = {k: res[(0, k)]["var"] + res[(1, k)]["var"] for k in tones}
+    var = {k: res[(0, k)]["line_var"] + res[(1, k)]["line_var"] for k in tones}
     others = sorted((k for k in tones if k), key=lambda k: abs(f[k] - f[0]))
     dd = {k: wrap(relative_phase(res[(0, k)], res[(0, 0)], t_ev[0])
                   - relative_phase(res[(1, k)], res[(1, 0)], t_ev[1])) for k in others}
