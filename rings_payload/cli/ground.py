@@ -67,6 +67,12 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_f
     return res, summary
 
 
+def _fit_words(s: dict) -> str:
+    """How the reference tone's phases were fitted, in words for the summary line."""
+    fits = s["tones"][0].get("phase_fit", ["line", "line"]) if s.get("tones") else ["line"]
+    return "line fit" if all(f == "line" for f in fits) else "quadratic fit"
+
+
 def format_summary(s: dict) -> str:
     """The lines ``rings correlate`` prints of a tone-mode summary.
 
@@ -90,7 +96,7 @@ def format_summary(s: dict) -> str:
         f"  angle theta         {s['theta_rad']:.12f} rad ({s['theta_deg']:.9f} deg) "
         f"+/- {s['theta_sigma_rad']:.3e} rad",
         f"  tone phase sigma    {s['tone_phase_sigma_rad']:.3e} rad (CRLB "
-        f"{s['tone_phase_crlb_rad']:.3e} rad)",
+        f"{s['tone_phase_crlb_rad']:.3e} rad, {_fit_words(s)})",
         "  ambiguity ladder    " + ", ".join(
             f"{st['spacing_hz'] / 1e3:g} kHz ({st['margin_sigmas']:.3g} sigma, "
             f"{'safe' if st['safe'] else 'AT RISK'})" for st in s["ambiguity_ladder"]),
