@@ -142,7 +142,12 @@ def test_saturated_adc_frames_go_out_invalid_and_are_refused(tmp_path):
 
 
 def test_interfering_tone_near_a_dor_tone(tmp_path):
-    run, s = _run(tmp_path, rfi_tone="tone100k", rfi_offset_hz=47.0, rfi_power_db=3.0)
+    """A fixed carrier 150 Hz from a tone (the Doppler moves the tone +/- 59 Hz over the
+    10 s, so the interferer stays 91-209 Hz off): extra noise in that channel, the delay
+    within its sigma.  One that crosses the tone's Doppler track (47 Hz here) is stronger
+    than the tone in the segments where it crosses and biases the phase beyond its sigma
+    (-77 to +53 sigma over fault seeds): docs/faults.md."""
+    run, s = _run(tmp_path, rfi_tone="tone100k", rfi_offset_hz=150.0, rfi_power_db=3.0)
     t = {x["name"]: x for x in s["tones"]}
     # the interferer shows up as extra noise in that channel: its measured SNR drops
     assert t["tone100k"]["snr_per_sample_db"][1] < t["tone100k"]["snr_per_sample_db"][0] - 2

@@ -82,7 +82,10 @@ def test_1pps_latches_recover_the_comparisons_within_the_timestamp_step(default_
         step = 2.0 ** -rec.gnss_1pps["frac_bits"] / rec.glob[
             "rings:receiver"]["input_rate_hz"]
         err = np.asarray(z) - pps[1]
-        assert np.all(err <= 1e-15) and np.all(err >= -step - 1e-15)
+        # float64 resolution of k + offset at |k| ~ 900 s (1.1e-13 s a spacing): 0.4 % of
+        # the 1.2e-10 s step, not the 1e-15 s that only some clock draws met
+        tol = 4 * np.spacing(np.abs(np.asarray(pps[0], dtype=float)).max())
+        assert np.all(err <= tol) and np.all(err >= -step - tol)
         assert np.array_equal(t, pps[0])
 
 
