@@ -194,9 +194,10 @@ def error_model(system: str) -> dict:
     Parameters
     ----------
     system : str
-        ``rings``: the budget's recomputed total for the GEO baseline (default scenario:
-        SNR, clock residual, OD 0.5 m as dB/c, and the printed dispersive, Earth-orientation
-        and plasma terms); ``ground``: the paper's terrestrial column (Table 2).
+        ``rings``: the RSS of the budget's recomputed terms for the GEO baseline (default
+        scenario: SNR, clock residual, OD 0.5 m as dB/c, and the printed dispersive,
+        Earth-orientation and plasma terms); ``ground``: the paper's terrestrial column
+        (Table 2).
 
     Returns
     -------
@@ -217,7 +218,9 @@ def error_model(system: str) -> dict:
              "Station Location Uncertainty": scn.stations[0].od_error_m / C_M_PER_S}
     terms.update({name: g * 1e-9 for name, _, g in TABLE2_NS
                   if name in ("Dispersive Phase", "Earth Orientation", "Solar Plasma Effects")})
-    return {"sigma_s": float(r["table.rss"][0]), "terms_s": terms}
+    # the RSS of these terms: a delay's error model, whose OD term is the line of sight's
+    # (the budget's table.rss is the angle's, with |cos theta| sqrt(2/3) od / c)
+    return {"sigma_s": math.sqrt(sum(v * v for v in terms.values())), "terms_s": terms}
 
 
 def _stations(system: str, epoch, span_s: float) -> dict:

@@ -36,7 +36,7 @@ def test_scenario_default_and_check(tmp_path):
     p.write_text(r.output)
     r = CliRunner().invoke(main, ["scenario", "check", str(p)])
     assert r.exit_code == 0, r.output
-    assert "13.39 dB per sample from the link budget" in r.output
+    assert "13.39 dB per sample (from the link budget)" in r.output  # GEO-W, at its range
     p.write_text(default_text().replace("tx_power_w = 20.0", "tx_power_w = -1.0"))
     r = CliRunner().invoke(main, ["scenario", "check", str(p)])
     assert r.exit_code == 2
