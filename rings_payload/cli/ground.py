@@ -47,8 +47,9 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_f
     RecordingError
         As :func:`~rings_payload.correlator.pipeline.correlate`, or ``truth`` unreadable.
     """
+    from rings_payload.correlator.figure import plot_observables
     from rings_payload.correlator.pipeline import correlate, work_samples
-    from rings_payload.correlator.products import jsonable, plot_residuals, write_product
+    from rings_payload.correlator.products import jsonable, write_product
     from rings_payload.emulator.truth import Truth
 
     out = Path(out)
@@ -63,7 +64,7 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_f
     summary = jsonable(res.summary(tr))
     write_product(out, res, summary, force=force)
     if plot:
-        plot_residuals(png, res, force=force)
+        plot_observables(png, res, force=force)
     return res, summary
 
 

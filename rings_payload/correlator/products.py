@@ -1,5 +1,5 @@
-"""Correlator products: an HDF5 file (estimates, per-tone phases and residuals, provenance)
-and a PNG of where the delay comes from (:mod:`.figure`).
+"""Correlator products: an HDF5 file (estimates, per-tone phases and residuals, provenance);
+the PNG of where the delay comes from is :func:`.figure.plot_observables`.
 
 HDF5 layout::
 
@@ -7,7 +7,9 @@ HDF5 layout::
     /estimates                attrs: every scalar of the summary (delay_s, theta_rad, ...)
     /tones/<tone>             attrs: freq_hz, diff_phase_rad, diff_phase_sigma_rad
     /tones/<tone>/<station>   datasets seg_t_s, seg_resid_rad, seg_amp;
-                              attrs: phase_rad, sigma_rad, rate_rad_per_s, snr_per_sample, t_ev_s
+                              attrs: phase_rad, sigma_rad, rate_rad_per_s, snr_per_sample,
+                              t_ev_s, fit_degree, curvature_rad_per_s2, line_sigma_rad,
+                              nco_mean_phase_rad, curvature_bias_scale_rad
     /ladder                   datasets spacing_hz, ambiguity_s, margin_sigmas, safe,
                               delay_s, sigma_s
 """
@@ -108,44 +110,12 @@ def write_product(path: Path, result, summary: dict, force: bool = False) -> Pat
                 sg = tg.create_group(sid)
                 sg["seg_t_s"], sg["seg_resid_rad"], sg["seg_amp"] = (
                     p.seg_t_s, p.seg_resid_rad, p.seg_amp)
-                for a in ("phase_rad", "sigma_rad", "rate_rad_per_s", "snr_per_sample", "t_ev_s"):
+                for a in ("phase_rad", "sigma_rad", "rate_rad_per_s", "snr_per_sample", "t_ev_s",
+                          "fit_degree", "curvature_rad_per_s2", "line_sigma_rad",
+                          "nco_mean_phase_rad", "curvature_bias_scale_rad"):
                     sg.attrs[a] = getattr(p, a)
         lad = f.create_group("ladder")
         st = result.solution.stages
         for a in ("spacing_hz", "ambiguity_s", "margin_sigmas", "safe", "delay_s", "sigma_s"):
             lad[a] = np.array([getattr(s, a) for s in st])
     return path
-
-
-def plot_residuals(path: Path, result, force: bool = False) -> Path:
-    """Write ``result.png``, the picture of the observable (:mod:`.figure`).
-
-    Parameters
-    ----------
-    path : Path
-        The PNG to write.
-    result : CorrelationResult
-        The correlation.
-    force : bool
-        Overwrite an existing file.
-
-    Returns
-    -------
-    Path
-        ``path``.
-
-    Raises
-    ------
-    OutputExistsError
-        ``path`` exists and ``force`` is false.
-
-    Notes
-    -----
-    :func:`~rings_payload.correlator.figure.plot_observables`: per tone the differential
-    phase with its fit, the group delay from the tone-to-tone difference with its sigma,
-    the clock correction per station, and the ambiguity ladder.  The name is kept for the
-    callers (``rings correlate``, ``rings demo``).
-    """
-    from rings_payload.correlator.figure import plot_observables
-
-    return plot_observables(path, result, force)

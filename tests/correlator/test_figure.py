@@ -11,8 +11,8 @@ from conftest import short
 
 from rings_payload.correlator import figure
 from rings_payload.correlator.ambiguity import DelaySolution
+from rings_payload.correlator.figure import plot_observables
 from rings_payload.correlator.pipeline import correlate
-from rings_payload.correlator.products import plot_residuals
 from rings_payload.correlator.result import wrap
 from rings_payload.correlator.tonephase import relative_phase
 from rings_payload.emulator.session import generate
@@ -160,9 +160,9 @@ def test_one_tone_says_why_there_is_no_group_delay(res):
 
 def test_plot_residuals_writes_the_png(res, tmp_path):
     png = tmp_path / "result.png"
-    assert plot_residuals(png, res) == png
+    assert plot_observables(png, res) == png
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     before = png.read_bytes()
     with pytest.raises(OutputExistsError):
-        plot_residuals(png, res)
+        plot_observables(png, res)
     assert png.read_bytes() == before
