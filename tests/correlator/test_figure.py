@@ -158,7 +158,7 @@ def test_one_tone_says_why_there_is_no_group_delay(res):
         plt.close(fig)
 
 
-def test_plot_residuals_writes_the_png(res, tmp_path):
+def test_plot_observables_writes_the_png(res, tmp_path):
     png = tmp_path / "result.png"
     assert plot_observables(png, res) == png
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
