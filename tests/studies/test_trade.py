@@ -37,17 +37,17 @@ def test_the_default_point_is_the_budgets_recomputed_angle(model):
     and its terms are the budget's rows."""
     rec = recompute(default())
     d = tr.default_point(model)
-    assert d["angle_nrad"] == pytest.approx(rec["table.angle"][0] * 1e9, rel=1e-13)
-    assert d["terms"]["snr"] == pytest.approx(rec["table.snr"][0] * 1e9, rel=1e-13)
-    assert d["terms"]["clock"] == pytest.approx(rec["table.clock"][0] * 1e9, rel=1e-13)
+    assert d["angle_nrad"] == pytest.approx(rec["table.angle"][0] * 1e9, rel=1e-13, abs=0)
+    assert d["terms"]["snr"] == pytest.approx(rec["table.snr"][0] * 1e9, rel=1e-13, abs=0)
+    assert d["terms"]["clock"] == pytest.approx(rec["table.clock"][0] * 1e9, rel=1e-13, abs=0)
     # the OD term is the geometry's, |cos theta| sqrt(2/3) od / c, not the paper's dB / c
     b_m, th = model.geometry(120.0)
     assert d["terms"]["od"] == pytest.approx(
-        abs(math.cos(th)) * 0.5 * math.sqrt(2 / 3) / 299_792_458.0 * 1e9, rel=1e-12)
+        abs(math.cos(th)) * 0.5 * math.sqrt(2 / 3) / 299_792_458.0 * 1e9, rel=1e-12, abs=0)
     # c RSS / (B sin theta), by hand
     rss = math.sqrt(sum(v * v for v in d["terms"].values())) * 1e-9
     assert d["angle_nrad"] == pytest.approx(299_792_458.0 * rss / (b_m * math.sin(th)) * 1e9,
-                                            rel=1e-12)
+                                            rel=1e-12, abs=0)
 
 
 @pytest.mark.parametrize("offsets_hz", [(0.0, 1e5), (0.0, 1e5, 2e6, 4e7), (0.0, 5e4, 1e6)])
@@ -60,10 +60,10 @@ def test_the_plan_sigma_is_the_correlators_gls_sigma(offsets_hz):
     k = f.size - 1
     cov = np.full((k, k), sig[0] ** 2) + np.diag(sig[1:] ** 2)
     sol = solve_group_delay(f, np.zeros(f.size), cov, 0.0, 0.0)
-    assert plan_delay_sigma_s(f, sig) == pytest.approx(sol.sigma_s, rel=1e-9)
+    assert plan_delay_sigma_s(f, sig) == pytest.approx(sol.sigma_s, rel=1e-9, abs=0)
     if f.size == 2:
         assert plan_delay_sigma_s(f, [7e-4, 7e-4]) == pytest.approx(
-            group_delay_sigma_s(7e-4, offsets_hz[1]), rel=1e-12)
+            group_delay_sigma_s(7e-4, offsets_hz[1]), rel=1e-12, abs=0)
 
 
 def test_the_model_scales_as_its_physics(model):
@@ -72,18 +72,18 @@ def test_the_model_scales_as_its_physics(model):
     b = model.base
     t0 = model.terms_s(b)
     t4 = model.terms_s(dataclasses.replace(b, duration_s=4 * b.duration_s))
-    assert t4["snr"] == pytest.approx(t0["snr"] / 2, rel=1e-12)
+    assert t4["snr"] == pytest.approx(t0["snr"] / 2, rel=1e-12, abs=0)
     te = model.terms_s(dataclasses.replace(b, eirp_dbw=b.eirp_dbw + 10))
-    assert te["snr"] == pytest.approx(t0["snr"] / math.sqrt(10), rel=1e-12)
+    assert te["snr"] == pytest.approx(t0["snr"] / math.sqrt(10), rel=1e-12, abs=0)
     to10 = model.terms_s(dataclasses.replace(b, od_error_m=10 * b.od_error_m))
-    assert to10["od"] == pytest.approx(10 * t0["od"], rel=1e-12)
+    assert to10["od"] == pytest.approx(10 * t0["od"], rel=1e-12, abs=0)
     # theta = 90 deg: the OD term vanishes (cos theta = 0) and the rest scales as 1/sin
     e90 = model.evaluate(dataclasses.replace(b, theta_rad=math.pi / 2))
     assert e90["terms_ns"]["od"] == pytest.approx(0.0, abs=1e-12)
     # a wider span: the ladder plan of the budget's wide Delta-DOR rows
     assert model.plan_offsets_hz(4e7) == [0.0, 1e5, 2e6, 4e7]
     wide = model.terms_s(dataclasses.replace(b, spanned_bw_hz=4e7))["snr"]
-    assert wide == pytest.approx(recompute(default())["table.snr_wide"][0], rel=1e-12)
+    assert wide == pytest.approx(recompute(default())["table.snr_wide"][0], rel=1e-12, abs=0)
     assert [t["freq_hz"] for t in wide_tones(default())] == [
         32e9 + x for x in model.plan_offsets_hz(4e7)]
 
@@ -104,14 +104,14 @@ def test_requirements_are_the_boundaries_they_claim(model):
         t = r["target_nrad"]
         od = r["od_error_max_m"]
         at = model.angle_nrad(dataclasses.replace(d, spanned_bw_hz=1e8, od_error_m=od))
-        assert at == pytest.approx(t, rel=1e-6)
+        assert at == pytest.approx(t, rel=1e-6, abs=0)
         assert model.angle_nrad(dataclasses.replace(d, spanned_bw_hz=1e8,
                                                     od_error_m=od * 1.01)) > t
         s = r["spanned_bw_min_hz"]
         if s > tr.SPAN_HZ[0]:
             assert model.angle_nrad(dataclasses.replace(d, spanned_bw_hz=s,
                                                         od_error_m=0.01)) == pytest.approx(
-                t, rel=1e-6)
+                t, rel=1e-6, abs=0)
             assert model.angle_nrad(dataclasses.replace(d, spanned_bw_hz=s / 1.01,
                                                         od_error_m=0.01)) > t
         checked += 1
