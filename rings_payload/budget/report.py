@@ -24,7 +24,6 @@ from rings_payload.budget import montecarlo as mc
 from rings_payload.budget.figures import FIGURES, Figure
 from rings_payload.budget.recompute import (
     angle_from_terms_rad,
-    angle_terms_s,
     geometry,
     od_angle_rad,
     od_equivalent_delay_s,
@@ -101,8 +100,9 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
     ``budget.rss_of_parts`` the all-on measurement (its ``measured`` the RSS of the
     ``snr``, ``clock`` and ``od`` spreads, its interval the RSS of their bounds).  For
     ``table.rss`` and ``table.angle`` (measured with everything on) it is the model's
-    modelled part (:func:`.recompute.angle_terms_s`: SNR, clock, OD -- the draws' OD term
-    where the all-on sessions carry it), without the unmodelled printed terms.
+    modelled part (:func:`.recompute.angle_terms_s`'s SNR and clock rows and the OD
+    term, the draws' where the all-on sessions carry it), without the unmodelled printed
+    terms.
     ``check`` is ``consistent`` when ``predicted`` lies in ``measured_ci95``.
     """
     geom = geometry(scn)
@@ -138,11 +138,9 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
     _od_predicted_for_the_draws(by, summary)
     # the all-on rows: the modelled terms only (the emulator has no dispersive, Earth
     # orientation or plasma error), the OD term the draws' where the sessions carry it
-    terms = angle_terms_s(scn, geom)
     od_all = summary.get("all", {}).get("od_linear") if summary else None
-    if od_all is not None:
-        terms["od"] = od_all.std
-    modelled = {k: terms[k] for k in ("snr", "clock", "od")}
+    modelled = {"snr": rec["table.snr"][0], "clock": rec["table.clock"][0],
+                "od": od_equivalent_delay_s(od, th) if od_all is None else od_all.std}
     by["table.rss"]["predicted"] = math.sqrt(sum(v * v for v in modelled.values()))
     by["table.angle"]["predicted"] = angle_from_terms_rad(modelled, *geom)
     if summary is not None and all(s in summary for s in ("snr", "clock", "od")):

@@ -38,7 +38,7 @@ import numpy as np
 from rings_payload.correlator.ambiguity import SAFE_SIGMAS
 from rings_payload.correlator.clockfit import pps_comparisons
 from rings_payload.correlator.result import wrap
-from rings_payload.correlator.tonephase import TonePhase, line_fit
+from rings_payload.correlator.tonephase import TonePhase, line_fit, relative_segments
 from rings_payload.util.plots import save_png
 
 NS = 1e9  # ns per s
@@ -145,11 +145,8 @@ def differential_phase_series(result, k: int) -> Series:
 def _relative(tk: TonePhase, tr: TonePhase):
     """One station's tone ``k`` relative to tone ``r`` per common segment, as
     :func:`~rings_payload.correlator.tonephase.relative_phase` forms it, with its fit."""
-    _, ik, ir = np.intersect1d(tk.seg_index, tr.seg_index, return_indices=True)
-    tt = 0.5 * (tk.seg_t_s[ik] + tr.seg_t_s[ir]) - tk.t_ev_s
-    ph = np.unwrap(np.angle(tk.sums[ik] * np.conj(tr.sums[ir]))) + (
-        tk.w0_rad_per_s - tr.w0_rad_per_s) * tt
-    a0, a1, _, _ = line_fit(tt, ph, np.minimum(tk.counts[ik], tr.counts[ir]))
+    tt, ph, w = relative_segments(tk, tr)
+    a0, a1, _, _ = line_fit(tt, ph, w)
     return Series(tt, ph, a0, a1)
 
 

@@ -604,15 +604,38 @@ def relative_phase(tk: TonePhase, tr: TonePhase) -> tuple[float, float]:
     """
     if tk.t_ev_s != tr.t_ev_s:
         raise ValueError("tones of one station must share their epoch")
-    # segments both channels hold (each channel may have lost different frames)
-    common, ik, ir = np.intersect1d(tk.seg_index, tr.seg_index, return_indices=True)
-    if common.size < MIN_SEGMENTS:
-        raise RecordingError(f"tone channels share only {common.size} segments of valid data; "
+    tt, ph, w = relative_segments(tk, tr)
+    if tt.size < MIN_SEGMENTS:
+        raise RecordingError(f"tone channels share only {tt.size} segments of valid data; "
                              f"accepted: at least {MIN_SEGMENTS}")
-    tt = 0.5 * (tk.seg_t_s[ik] + tr.seg_t_s[ir]) - tk.t_ev_s
-    ph = np.unwrap(np.angle(tk.sums[ik] * np.conj(tr.sums[ir]))) + (
-        tk.w0_rad_per_s - tr.w0_rad_per_s) * tt
-    a0, _, _, design = line_fit(tt, ph, np.minimum(tk.counts[ik], tr.counts[ir]))
+    a0, _, _, design = line_fit(tt, ph, w)
     var = design * (1 / (2 * tk.snr_per_sample * tk.kappa)
                     + 1 / (2 * tr.snr_per_sample * tr.kappa))
     return float(np.angle(np.exp(1j * a0))), math.sqrt(var)
+
+
+def relative_segments(tk: TonePhase, tr: TonePhase):
+    """The segments :func:`relative_phase` fits: tone ``k`` relative to tone ``r``.
+
+    Parameters
+    ----------
+    tk, tr : TonePhase
+        The two tones' estimates at the same station and epoch.
+
+    Returns
+    -------
+    tt : ndarray
+        Over the segments both channels hold (their ``seg_index``), the mean of the two
+        segment times less the epoch, s.
+    ph : ndarray
+        The unwrapped phase of ``S_k conj(S_r)`` plus ``(w0_k - w0_r) tt`` (the two
+        first-pass rates undone), rad.
+    w : ndarray
+        The weights, the smaller of the two counts.
+    """
+    # segments both channels hold (each channel may have lost different frames)
+    _, ik, ir = np.intersect1d(tk.seg_index, tr.seg_index, return_indices=True)
+    tt = 0.5 * (tk.seg_t_s[ik] + tr.seg_t_s[ir]) - tk.t_ev_s
+    ph = np.unwrap(np.angle(tk.sums[ik] * np.conj(tr.sums[ir]))) + (
+        tk.w0_rad_per_s - tr.w0_rad_per_s) * tt
+    return tt, ph, np.minimum(tk.counts[ik], tr.counts[ir])

@@ -64,7 +64,7 @@ from rings_payload.budget.recompute import (
     differential_clock_residual_s,
     geometry,
     od_equivalent_delay_s,
-    snr_delay_s,
+    plan_delay_sigma_s,
     tone_phase_crlb_rad,
 )
 from rings_payload.clocks import presets as clock_presets
@@ -209,19 +209,31 @@ class TradeModel:
         return geometry(self.scn.replace(session={"duration_s": duration_s}))
 
     # ------------------------------------------------------------------ evaluation
-    def terms_s(self, d: Design) -> dict:
-        """The delay-equivalent terms of :data:`~rings_payload.budget.recompute.TERMS` (s)."""
+    @functools.lru_cache(maxsize=4096)  # noqa: B019
+    def tone_plan(self, d: Design) -> tuple:
+        """``(offsets_hz, freqs_hz, sigmas_rad)`` of the design's tone plan: each tone's
+        differential phase CRLB (:func:`~rings_payload.budget.recompute.tone_phase_crlb_rad`,
+        the scenario's power fractions for its own plan, the first tone's otherwise)."""
         fs = self.scn.receiver.channel_rate_hz
         offs = self.plan_offsets_hz(d.spanned_bw_hz)
         if offs == self._offsets:
             fr = [t.power_fraction for t in self.scn.tones]
         else:
             fr = [self.scn.tones[0].power_fraction] * len(offs)
-        th = self.theta_rad(d)
-        return {"snr": snr_delay_s(self.link(d.eirp_dbw), [self._f0 + x for x in offs], fr,
-                                   d.duration_s * fs, self.ranges_m, fs),
+        link = self.link(d.eirp_dbw)
+        freqs = [self._f0 + x for x in offs]
+        sig = [tone_phase_crlb_rad(link, f, q, d.duration_s * fs, self.ranges_m, fs)
+               for f, q in zip(freqs, fr, strict=True)]
+        return offs, freqs, sig
+
+    def terms_s(self, d: Design) -> dict:
+        """The delay-equivalent terms of :data:`~rings_payload.budget.recompute.TERMS` (s):
+        the SNR term :func:`~rings_payload.budget.recompute.plan_delay_sigma_s` of
+        :meth:`tone_plan` (what ``snr_delay_s`` gives for it)."""
+        _, freqs, sig = self.tone_plan(d)
+        return {"snr": plan_delay_sigma_s(freqs, sig),
                 "clock": self.clock_s(d.clock, d.gnss, d.duration_s),
-                "od": od_equivalent_delay_s(d.od_error_m, th), **UNMODELLED_S}
+                "od": od_equivalent_delay_s(d.od_error_m, self.theta_rad(d)), **UNMODELLED_S}
 
     def theta_rad(self, d: Design) -> float:
         """The design's theta, or the geometry's at its session centre."""
@@ -230,12 +242,8 @@ class TradeModel:
     def ladder_margin(self, d: Design) -> float:
         """The smallest margin (sigmas) of the ladder's stages after the first, the clock
         residual included in each stage's starting sigma (inf for two tones)."""
-        fs = self.scn.receiver.channel_rate_hz
-        offs = self.plan_offsets_hz(d.spanned_bw_hz)
-        link = self.link(d.eirp_dbw)
-        pf = self.scn.tones[0].power_fraction
-        var = [tone_phase_crlb_rad(link, self._f0 + x, pf, d.duration_s * fs, self.ranges_m,
-                                   fs) ** 2 for x in offs]
+        offs, _, sig = self.tone_plan(d)
+        var = [x * x for x in sig]
         clock = self.clock_s(d.clock, d.gnss, d.duration_s)
         stages = sorted(range(1, len(offs)), key=lambda k: abs(offs[k]))
         margin = math.inf
