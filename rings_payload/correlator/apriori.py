@@ -16,10 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 from rings_payload.constants import C_M_PER_S
+from rings_payload.correlator.consensus import TERMS, ConsensusModel
 from rings_payload.geometry.delaypoly import DelayPolynomial, reception_times
 from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
 from rings_payload.geometry.orbits import TableEphemeris
 from rings_payload.geometry.target import TabulatedTarget
+from rings_payload.geometry.timebase import parse_utc
+
+#: the ground's delay models: name -> the consensus terms applied (None: Newtonian, geocentric)
+GROUND_MODELS = {"consensus": TERMS, "no-shapiro": ("geometry",), "newtonian": None}
 
 
 class GroundModel:
@@ -33,6 +38,11 @@ class GroundModel:
         from the first.
     t_lo_s, t_hi_s : float
         The span of reception times the delay models cover, s from the epoch.
+    model : str, optional
+        One of :data:`GROUND_MODELS`: ``"consensus"`` (default) the relativistic model of
+        :mod:`.consensus`; ``"no-shapiro"`` it without the gravitational delay;
+        ``"newtonian"`` the geocentric Newtonian light time
+        (:func:`~rings_payload.geometry.lighttime.relative_delay_s`) alone.
 
     Attributes
     ----------
@@ -56,7 +66,8 @@ class GroundModel:
     time ``T`` is converted first with the station's clock estimate, ``t = T - x_hat(T)``.
     """
 
-    def __init__(self, metas: list[dict], t_lo_s: float, t_hi_s: float):
+    def __init__(self, metas: list[dict], t_lo_s: float, t_hi_s: float,
+                 model: str = "consensus"):
         """``metas``: the global objects of one recording per station, reference first."""
         self.eph = []
         for g in metas:
@@ -68,11 +79,47 @@ class GroundModel:
         self.prior_range_sigma_m = float(ta.get("range_sigma_m", 0.0))
         self.od_sigma_m = [float(g["rings:ephemeris"].get("sigma_m", 0.0)) for g in metas]
         ref = DelayReference.at(self.eph[0], self.prior, 0.0)
-        self.delay = [
+        self.model = model
+        self.newtonian = [
             DelayPolynomial.fit(lambda t, e=e: relative_delay_s(e, self.prior, ref, t),
                                 t_lo_s, t_hi_s)
             for e in self.eph
         ]
+        tm = metas[0].get("rings:time", {})
+        terms = GROUND_MODELS[model]
+        if tm.get("light_time") == "newtonian":  # the emulator's vacuum world (PROPAGATION_OFF)
+            terms = None
+        if terms is None:
+            self.delay = self.newtonian
+            return
+        cm = ConsensusModel(parse_utc(tm["epoch_utc"]),
+                            t_lo_s - ref.tau_s - 120.0, t_hi_s + 60.0, terms)
+        tau_ref = cm.light_time_s(self.eph[0], self.prior, 0.0)[0]
+        self.delay = [
+            DelayPolynomial.fit(lambda t, e=e: cm.relative_delay_s(e, self.prior, tau_ref, t),
+                                t_lo_s, t_hi_s)
+            for e in self.eph
+        ]
+
+    def relativistic_correction_s(self, t1_s: float) -> float:
+        """The ground model's a-priori delay minus the Newtonian one at ``t1_s`` (s).
+
+        Parameters
+        ----------
+        t1_s : float
+            Station 1's reception time (true, s from the epoch).
+
+        Returns
+        -------
+        float
+            ``(t1 - t2')_model - (t1 - t2')_newtonian``, each pair of the same a-priori
+            emission under its own model (0 for ``"newtonian"``): what the measured delay
+            loses before the Newtonian angle inversion
+            (:func:`~rings_payload.geometry.angle.solve_theta`).
+        """
+        if self.delay is self.newtonian:
+            return 0.0
+        return pair_delay_s(self.delay, t1_s) - pair_delay_s(self.newtonian, t1_s)
 
     def t2_of(self, t1_s):
         """Station-2 reception time of the wavefront station 1 received at ``t1_s``.
@@ -194,3 +241,14 @@ class GroundModel:
         b = self.baseline_m(t_s)
         var = (b * self.prior_direction_sigma_rad) ** 2 + sum(s * s for s in self.od_sigma_m)
         return float(np.sqrt(var)) / C_M_PER_S
+
+
+def pair_delay_s(delay: list[DelayPolynomial], t1_s: float) -> float:
+    """``t1 - t2`` of the wavefront station 1 receives at ``t1_s`` under the two stations'
+    relative delay models: ``u = dtau_1(t1) - dtau_2(t1 - u)``, 6 fixed-point steps from
+    ``u = 0`` (contracting by ``|d dtau_2 / dt|``, ~1e-5)."""
+    a = float(delay[0](t1_s)[0])
+    u = 0.0
+    for _ in range(6):
+        u = a - float(delay[1](t1_s - u)[0])
+    return u

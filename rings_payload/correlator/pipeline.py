@@ -66,7 +66,7 @@ class Setup:
 
 
 def setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
-          verify_hash: bool = True) -> Setup:
+          verify_hash: bool = True, ground_model: str = "consensus") -> Setup:
     """Open and check the recordings, build the a-priori model and fit the clocks.
 
     Parameters
@@ -83,6 +83,8 @@ def setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
         Leave out noise-source channels (:func:`gather`).
     verify_hash : bool
         Check the data files' SHA-512.
+    ground_model : str
+        The a-priori delay model (:data:`~rings_payload.correlator.apriori.GROUND_MODELS`).
 
     Returns
     -------
@@ -118,7 +120,7 @@ def setup(inputs, clock_window_s, clock_order, carriers_only: bool = False,
                     "and target knowledge (a rings receive --config recording has none; "
                     "rings import fills them from a stimulus)")
     gm = GroundModel([r0.glob, r1.glob], min(s[0] for s in spans) - 2.0,
-                     max(s[1] for s in spans) + 2.0)
+                     max(s[1] for s in spans) + 2.0, ground_model)
     centre = 0.5 * (max(s[0] for s in spans) + min(s[1] for s in spans))
     session = min(s[1] for s in spans) - max(s[0] for s in spans)
     windows = [max(clock_window_s or capped_window(clock_window_for(rs.recs[(j, 0)], session),
@@ -177,7 +179,9 @@ def _estimate(su: Setup, centre: float, seg_s: float,
     tone_var = {k: sum(phases[(j, k)].line_sigma_rad ** 2 for j in range(2)) for k in others}
     cov = np.array([[tone_var[k] * (k == m) + ref_var for m in others] for k in others])
     sol = solve_group_delay(rs.freqs_hz, dd, cov, apriori, sig_ap, g, 0, dphi[0], dvar[0])
-    ang = solve_theta(gm.eph[0], gm.eph[1], gm.prior, t1, sol.delay_s)
+    # the angle is inverted on the Newtonian model: the relativistic part comes off first
+    ang = solve_theta(gm.eph[0], gm.eph[1], gm.prior, t1,
+                      sol.delay_s - gm.relativistic_correction_s(t1))
     return CorrelationResult(
         rs=rs, t1_s=t1, t2_s=t2, apriori_delay_s=apriori, apriori_sigma_s=sig_ap, g=g,
         phases=phases, diff_phase_rad=dphi, diff_sigma_rad=np.sqrt(dvar), solution=sol,
@@ -194,7 +198,8 @@ PHASE_FITS = {"auto": "auto", "line": 1, "quadratic": 2}
 
 def correlate(inputs: list[str | Path], seg_s: float = 0.1,
               clock_window_s: float | None = None, clock_order: int = 1,
-              progress=None, phase_fit: str = "auto") -> CorrelationResult:
+              progress=None, phase_fit: str = "auto",
+              ground_model: str = "consensus") -> CorrelationResult:
     """Correlate one session in tone mode: differential delay and angle.
 
     Parameters
@@ -248,7 +253,8 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
     """
     if phase_fit not in PHASE_FITS:
         raise ValueError(f"phase_fit = {phase_fit!r}; accepted: {', '.join(PHASE_FITS)}")
-    su = setup(inputs, clock_window_s, clock_order, carriers_only=True)
+    su = setup(inputs, clock_window_s, clock_order, carriers_only=True,
+               ground_model=ground_model)
     centre = 0.5 * (max(s[0] for s in su.spans_s) + min(s[1] for s in su.spans_s))
     return _estimate(su, centre, seg_s, progress=progress, phase_fit=PHASE_FITS[phase_fit])
 

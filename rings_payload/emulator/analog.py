@@ -43,7 +43,7 @@ class AnalogInput:
         self.plan, self.clock = plan, model.clocks[j]
         self.comps, self.comp_if = [], []  # every sky component of every tone, and its IF
         for k in range(len(scn.tones)):
-            c, off = sky_components(scn, k, model.delay_true[j], math.sqrt(snr[k]),
+            c, off = sky_components(scn, k, model.delay_of_tone(j, k), math.sqrt(snr[k]),
                                     model.tx_phase_rad[k])
             self.comps += c
             self.comp_if += [plan.if_hz[k] + o for o in off]

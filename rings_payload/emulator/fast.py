@@ -277,7 +277,7 @@ def fast_channel(model, j: int, k: int, w: RecordingWriter, progress=None) -> di
     rx = FastReceiver(fs, dec, nco, rcv.output_datatype, rcv.agc_rms_fraction,
                       input_power=snr + thermal, adc_efficiency=eta)
     # components at their offsets from the channel's LO (a noise source's lines), as IFs
-    sky, sky_if = sky_components(scn, k, model.delay_true[j], math.sqrt(snr),
+    sky, sky_if = sky_components(scn, k, model.delay_of_tone(j, k), math.sqrt(snr),
                                  model.tx_phase_rad[k])
     rng, noise_var = model.noise_rng(j, k), float(dec) * thermal
     t_ref = rx.t0_s - 0.5 * (dec - 1) / rx.input_rate_hz  # input sample n at t_ref + n / f_in

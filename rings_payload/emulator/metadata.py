@@ -120,11 +120,19 @@ def global_meta(model: SessionModel, j: int, k: int, sample_rate_hz: float, star
         "rings:sky_freq_hz": tone.freq_hz,
         "rings:signal": signal_meta(tone),
         "rings:time": {"epoch_utc": format_utc(scn.epoch), "start_s": start_s,
-                       "clock": scn.clock.preset, "gnss_1pps": pps},
+                       "clock": scn.clock.preset, "gnss_1pps": pps,
+                       "light_time": light_time_model(scn)},
         "rings:receiver": receiver,
         "rings:nco": nco,
         **orbit_meta(model, j),
     }
+
+
+def light_time_model(scn) -> str:
+    """``rings:time.light_time``: ``"relativistic"`` (the world of ``[propagation]
+    .relativity``: a ground applies its consensus model) or ``"newtonian"`` (the emulator's
+    vacuum, geocentric world, which only a Newtonian a priori fits)."""
+    return "relativistic" if scn.propagation.relativity else "newtonian"
 
 
 def orbit_meta(model: SessionModel, j: int) -> dict:

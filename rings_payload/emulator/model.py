@@ -24,6 +24,7 @@ from rings_payload.clocks.gnss import GNSS_CLASSES
 from rings_payload.clocks.model import StationClock
 from rings_payload.constants import C_M_PER_S
 from rings_payload.emulator.faults import Faults
+from rings_payload.emulator.media import Media
 from rings_payload.geometry.delaypoly import DelayPolynomial
 from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
 from rings_payload.geometry.orbits import (
@@ -44,6 +45,9 @@ from rings_payload.geometry.timebase import gmst_rad
 from rings_payload.scenario import Scenario
 from rings_payload.signal.linkbudget import LinkBudget, link_budget
 
+#: ``[propagation]`` with every effect off: the Newtonian, geocentric, vacuum world of old
+PROPAGATION_OFF = {"relativity": False, "solar_plasma_scale": 0.0, "ionosphere_vtec_tecu": 0.0,
+                   "plasmasphere_scale": 0.0}
 EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
 MARGIN_S = 30.0  # ephemeris span beyond the session on either side
 
@@ -93,6 +97,22 @@ class SessionModel:
     pps: list[tuple[np.ndarray, np.ndarray] | None]
     gnss_sigma_s: float | None
     faults: Faults
+    tone_delay: list[list[DelayPolynomial]] | None = None
+    media: Media | None = None
+    newtonian: list[DelayPolynomial] | None = None
+
+    def delay_of_tone(self, j: int, k: int) -> DelayPolynomial:
+        """The light-time model tone ``k`` reaches station ``j`` with: ``delay_true[j]`` plus
+        the media's phase delay at the tone's frequency (:mod:`.media`)."""
+        return self.delay_true[j] if self.tone_delay is None else self.tone_delay[j][k]
+
+    def true_pair_delay_s(self, t1_s) -> np.ndarray:
+        """The true non-dispersive ``t1 - t2`` of the wavefronts station 1 receives at
+        ``t1_s`` (from ``delay_true``: relativistic when ``[propagation].relativity``)."""
+        from rings_payload.correlator.apriori import pair_delay_s
+
+        return np.array([pair_delay_s(self.delay_true, float(t))
+                         for t in np.atleast_1d(t1_s)])
 
     @property
     def ids(self) -> list[str]:
@@ -271,8 +291,9 @@ def build(scn: Scenario) -> SessionModel:
                             scn.target.prior_range_error_m, np.random.default_rng(ss_target))
     ref_t = DelayReference.at(eph_true[0], target, 0.0)
     ref_g = DelayReference.at(eph_ground[0], prior, 0.0)
-    delay_true = [delay_model(e, target, ref_t, -2.0, T + 2.0) for e in eph_true]
-    predicts = [delay_model(e, prior, ref_g, -2.0, T + 2.0) for e in eph_ground]
+    newtonian = [delay_model(e, target, ref_t, -2.0, T + 2.0) for e in eph_true]
+    delay_true, tone_delay, media = _world(scn, eph_true, target, newtonian, r0)
+    predicts = _predicts(scn, eph_ground, prior, ref_g)
     fs = scn.receiver.channel_rate_hz
     budgets = [[link_budget(scn.link, t.freq_hz, rng_m, fs, t.power_fraction)
                 for t in scn.tones] for rng_m in link_ranges_m(scn, target)]
@@ -281,7 +302,57 @@ def build(scn: Scenario) -> SessionModel:
     clocks, pps, sigma = _clocks(scn, faults, ss_clock, ss_gnss)
     return SessionModel(scn, eph_true, eph_ground, offsets, target, prior, delay_true, predicts,
                         budgets, tx_phase, ss_noise.spawn(len(scn.stations) * len(scn.tones)),
-                        clocks, pps, sigma, faults)
+                        clocks, pps, sigma, faults, tone_delay, media, newtonian)
+
+
+def _predicts(scn: Scenario, eph_ground, prior, ref_g) -> list[DelayPolynomial]:
+    """The predicts the NCOs follow: the ground's own a-priori model of each station's delay
+    (its consensus model, :mod:`rings_payload.correlator.consensus`, in a relativistic
+    world; the Newtonian light time in the vacuum one)."""
+    T = scn.duration_s
+    if not scn.propagation.relativity:
+        return [delay_model(e, prior, ref_g, -2.0, T + 2.0) for e in eph_ground]
+    from rings_payload.correlator.consensus import ConsensusModel
+
+    cm = ConsensusModel(scn.epoch, -2.0 - ref_g.tau_s - 120.0, T + 62.0)
+    tau_ref = cm.light_time_s(eph_ground[0], prior, 0.0)[0]
+    return [DelayPolynomial.fit(lambda t, e=e: cm.relative_delay_s(e, prior, tau_ref, t),
+                                -2.0, T + 2.0) for e in eph_ground]
+
+
+def _world(scn: Scenario, eph_true, target, newtonian, r0_s: float):
+    """The truth's delays as ``[propagation]`` asks: ``(delay_true, tone_delay, media)``.
+
+    With relativity, each station's ``delay_true`` is the barycentric light time
+    (:mod:`.lighttime_truth`) relative to station 1's at ``t = 0``; without, the Newtonian
+    ``newtonian``.  With a medium, ``tone_delay[j][k]`` adds tone ``k``'s phase delay
+    (:class:`.media.Media`); else it is None (every tone sees ``delay_true``).  With
+    everything off (:data:`PROPAGATION_OFF`) the session is the Newtonian one of old.
+    """
+    prop = scn.propagation
+    media_on = (prop.solar_plasma_scale > 0 or prop.ionosphere_vtec_tecu > 0
+                or prop.plasmasphere_scale > 0)
+    if not (prop.relativity or media_on):
+        return newtonian, None, None
+    from rings_payload.emulator import lighttime_truth as lt
+    from rings_payload.emulator.spacetime import SolarSystem
+
+    T = scn.duration_s
+    sky = SolarSystem(scn.epoch, -MARGIN_S - r0_s - 120.0, T + MARGIN_S + 60.0)
+    delay_true = newtonian
+    if prop.relativity:
+        tau_ref = lt.light_time_s(sky, eph_true[0], target, 0.0)[0]
+        delay_true = [DelayPolynomial.fit(
+            lambda t, e=e: lt.relative_delay_s(sky, e, target, tau_ref, t), -2.0, T + 2.0)
+            for e in eph_true]
+    media = Media(scn, eph_true, target,
+                  lambda t: sky.body_m("sun", t + sky.tdb_minus_tt_s(t)), -2.0, T + 2.0)
+    if not media.active:
+        return delay_true, None, media
+    tone_delay = [[DelayPolynomial.fit(
+        lambda t, j=j, f=tn.freq_hz: delay_true[j](t) + media.phase_delay_s(j, f, t),
+        -2.0, T + 2.0) for tn in scn.tones] for j in range(len(eph_true))]
+    return delay_true, tone_delay, media
 
 
 def _clocks(scn: Scenario, faults: Faults, ss_clock, ss_gnss):

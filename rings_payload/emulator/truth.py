@@ -5,7 +5,12 @@ Layout::
 
     /                      attrs: scenario_toml, seed, rings_version, epoch_utc, session
     /wavefront             t1_s (station-1 reception times), t2_s, emission_s,
-                           delay_s (= t1 - t2), theta_rad, baseline_m
+                           delay_s (= t1 - t2, the truth's: relativistic when
+                           [propagation].relativity), delay_newtonian_s (the Newtonian,
+                           geocentric light time's), theta_rad, baseline_m
+    /media/<id>            t_s, plasma_tec_m2, earth_tec_m2: each station's slant electron
+                           columns (solar wind; ionosphere and plasmasphere), when a medium
+                           or relativity is on
     /stations/<id>         attrs od_offset_m, index; datasets t_s, pos_m (true ECI table),
                            ground_pos_m (the ground's table at t_s: rings:ephemeris.pos_m)
     /target_apriori        t_s, pos_m: the ground's a-priori target (rings:target_apriori)
@@ -102,7 +107,9 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
         f.attrs["session"] = scn.session.name
         g = f.create_group("wavefront")
         g["t1_s"], g["t2_s"], g["emission_s"] = wf.t1_s, wf.t2_s, wf.e_s
-        g["delay_s"] = wf.delay_s
+        g["delay_s"] = wf.delay_s if model.delay_true is model.newtonian else \
+            model.true_pair_delay_s(t1)
+        g["delay_newtonian_s"] = wf.delay_s
         g["theta_rad"] = theta_of(wf)
         g["baseline_m"] = np.linalg.norm(wf.x2_m - wf.x1_m, axis=1)
         for j, st in enumerate(scn.stations):
@@ -126,6 +133,12 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
             tg = f.create_group(f"tones/{tone.name}")
             tg.attrs["freq_hz"] = tone.freq_hz
             tg.attrs["tx_phase_rad"] = model.tx_phase_rad[k]
+        if model.media is not None:
+            for j, st in enumerate(scn.stations):
+                mg = f.create_group(f"media/{st.id}")
+                mg["t_s"] = model.media.t_s
+                mg["plasma_tec_m2"] = model.media.plasma_m2[j]
+                mg["earth_tec_m2"] = model.media.earth_m2[j]
         pg = f.create_group("target_apriori")
         pg["t_s"], pg["pos_m"] = model.target_prior.t_s, model.target_prior.pos_m
         fg = f.create_group("faults")

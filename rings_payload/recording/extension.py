@@ -46,7 +46,9 @@ GLOBAL_FIELDS: tuple[tuple[str, str, bool, str], ...] = (
      "stream's first sample: sample g of the stream is at start_s + g/core:sample_rate), "
      "clock (the onboard clock type), gnss_1pps (the 1PPS comparisons at GNSS seconds t_s, "
      "with sigma_s and class: offset_s directly (fast receiver) or the timestamp unit's "
-     "latched words latch with frac_bits, counter_at_t0, t0_s, counter_rate_hz)"),
+     "latched words latch with frac_bits, counter_at_t0, t0_s, counter_rate_hz), "
+     "light_time ('relativistic': the ground applies its consensus model; 'newtonian': "
+     "an emulated vacuum, geocentric world; absent: relativistic)"),
     ("rings:receiver", "object", True,
      "receiver model ('firmware' or 'fast'), input_rate_hz, decimation, output_bits, "
      "scale_counts_per_unit, agc_rms_fraction, noise_variance_ratio, sample_time_convention, "

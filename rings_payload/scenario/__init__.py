@@ -27,6 +27,7 @@ from rings_payload.scenario.sections import (
     FaultTable,
     Link,
     Noise,
+    Propagation,
     Receiver,
     Session,
     Station,
@@ -37,7 +38,8 @@ from rings_payload.util.fieldtable import REQUIRED, Field, check_table, check_va
 
 __all__ = [
     "FIELDS", "PRESETS", "REQUIRED", "SECTION_CLASSES", "TABLE_SECTIONS", "Clock", "FaultTable",
-    "Field", "Link", "Noise", "Receiver", "Scenario", "Session", "Station", "Target", "Tone",
+    "Field", "Link", "Noise", "Propagation", "Receiver", "Scenario", "Session", "Station",
+    "Target", "Tone",
     "check_table", "check_value", "default", "default_text", "dumps", "firmware_config",
     "from_dict", "load", "loads", "preset", "preset_text",
 ]

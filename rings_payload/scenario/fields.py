@@ -155,6 +155,25 @@ FIELDS: dict[str, tuple[Field, ...]] = {
         Field("pps_margin_s", "float", 900.0, 0.0, 86400.0,
               doc="1PPS comparisons recorded this long before and after the session"),
     ),
+    "propagation": (
+        Field("relativity", "bool", True,
+              doc="truth: light time solved in the BCRS with TDB and the Shapiro delay of the "
+                  "Sun, Earth, Moon and Jupiter (false: Newtonian, geocentric)"),
+        Field("solar_plasma_scale", "float", 1.0, 0.0, 100.0,
+              doc="truth: solar-wind electron density, times the Leblanc et al. (1998) "
+                  "model (0: none)"),
+        Field("ionosphere_vtec_tecu", "float", 20.0, 0.0, 300.0,
+              doc="truth: vertical TEC of the Chapman-layer ionosphere (0: none)"),
+        Field("ionosphere_hmax_m", "float", 350e3, 150e3, 1000e3,
+              doc="height of the ionosphere's peak density"),
+        Field("ionosphere_scale_height_m", "float", 60e3, 10e3, 300e3,
+              doc="scale height H of the Chapman layer"),
+        Field("plasmasphere_scale", "float", 1.0, 0.0, 100.0,
+              doc="truth: plasmasphere and trough density, times the Sheeley et al. (2001) "
+                  "model (0: none)"),
+        Field("plasmapause_l", "float", 4.5, 2.0, 10.0,
+              doc="plasmapause L-shell (dipole aligned with the spin axis)"),
+    ),
     "faults": (
         Field("seed", "int", 0, 0, 2**63 - 1, doc="root of the fault streams (frame losses)"),
         Field("station", "str", "", doc="station id the faults hit ('': the second station)"),

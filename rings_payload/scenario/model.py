@@ -18,6 +18,7 @@ from rings_payload.scenario.sections import (
     FaultTable,
     Link,
     Noise,
+    Propagation,
     Receiver,
     Session,
     Station,
@@ -33,7 +34,7 @@ class Scenario:
 
     Attributes
     ----------
-    session, target, link, receiver, noise, clock, faults : Section
+    session, target, link, receiver, noise, clock, propagation, faults : Section
         The single-table sections (:mod:`.sections`), every key filled in.
     stations : tuple of Station
         Exactly two, station 1 (the baseline's reference) first.
@@ -53,6 +54,7 @@ class Scenario:
     receiver: Receiver
     noise: Noise
     clock: Clock
+    propagation: Propagation
     faults: FaultTable
     source: str = field(default="<string>", compare=False)
     epoch: np.datetime64 = field(default=None, compare=False)
@@ -90,12 +92,14 @@ class Scenario:
             "receiver": self.receiver.as_dict(),
             "noise": self.noise.as_dict(),
             "clock": self.clock.as_dict(drop_nan=True),
+            "propagation": self.propagation.as_dict(),
             "faults": self.faults.as_dict(),
         }
 
 
 #: the sections that are single tables (stations and tones are arrays of tables)
-TABLE_SECTIONS = ("session", "target", "link", "receiver", "noise", "clock", "faults")
+TABLE_SECTIONS = ("session", "target", "link", "receiver", "noise", "clock", "propagation",
+                  "faults")
 
 
 def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
@@ -209,7 +213,8 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
         session=Session(**out["session"]), stations=tuple(stations),
         target=Target(**out["target"]), link=Link(**out["link"]), tones=tuple(tones),
         receiver=Receiver(**rx), noise=Noise(**out["noise"]), clock=Clock(**out["clock"]),
-        faults=FaultTable(**out["faults"]), source=source, epoch=epoch,
+        propagation=Propagation(**out["propagation"]), faults=FaultTable(**out["faults"]),
+        source=source, epoch=epoch,
     )
 
 

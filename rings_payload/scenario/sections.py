@@ -52,10 +52,11 @@ Tone = _section_class("tone", FIELDS["tones[]"])
 Receiver = _section_class("receiver", FIELDS["receiver"])
 Noise = _section_class("noise", FIELDS["noise"])
 Clock = _section_class("clock", FIELDS["clock"])
+Propagation = _section_class("propagation", FIELDS["propagation"])
 FaultTable = _section_class("faults", FIELDS["faults"])
 FaultTable.__name__ = FaultTable.__qualname__ = "FaultTable"
 
 #: section name in the TOML file -> its class (arrays of tables: the class of one entry)
 SECTION_CLASSES = {"session": Session, "stations": Station, "target": Target, "link": Link,
                    "tones": Tone, "receiver": Receiver, "noise": Noise, "clock": Clock,
-                   "faults": FaultTable}
+                   "propagation": Propagation, "faults": FaultTable}
