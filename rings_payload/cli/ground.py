@@ -12,7 +12,8 @@ from rings_payload.errors import OutputExistsError, RingsError
 
 
 # ----------------------------------------------------------------------------- correlate
-def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_fit="auto"):
+def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_fit="auto",
+                       ground_model="consensus"):
     """Tone-correlate a session and write its products (``rings correlate``, ``rings demo``).
 
     Parameters
@@ -31,6 +32,8 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_f
         No progress bar (also none when stderr is not a terminal).
     phase_fit : str
         The tone estimator's fit (:func:`~rings_payload.correlator.pipeline.correlate`).
+    ground_model : str
+        The a-priori delay model (:data:`~rings_payload.correlator.apriori.GROUND_MODELS`).
 
     Returns
     -------
@@ -59,7 +62,8 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_f
     tr = Truth.load(truth) if truth is not None else None
     quiet = quiet or not sys.stderr.isatty()
     with progress(1 if quiet else work_samples(inputs), "correlating", quiet) as bar:
-        res = correlate(inputs, progress=bar.update, phase_fit=phase_fit)
+        res = correlate(inputs, progress=bar.update, phase_fit=phase_fit,
+                        ground_model=ground_model)
     summary = jsonable(res.summary(tr))
     write_product(out, res, summary, force=force)
     if plot:
@@ -181,11 +185,15 @@ def refuse_clobbering(out, inputs) -> None:
 @click.option("--phase-fit", type=click.Choice(["auto", "line", "quadratic"]), default="auto",
               show_default=True, help="tones: the fit of each channel's segment phases "
                    "(auto: a quadratic where the declared a-priori errors would bias a line)")
+@click.option("--ground-model", type=click.Choice(["consensus", "no-shapiro", "newtonian"]),
+              default="consensus", show_default=True,
+              help="tones: the a-priori delay model (consensus: relativistic, IERS terms; "
+                   "no-shapiro: without the gravitational delay; newtonian: geocentric)")
 @click.option("--quiet", is_flag=True, help="no progress bar")
 @click.option("--max-archive-bytes", type=click.IntRange(min=1), default=None,
               help="the most a .sigmf archive may expand to (default 2 GiB)")
 def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len, scheduler,
-                  workers, phase_fit, quiet, max_archive_bytes):
+                  workers, phase_fit, ground_model, quiet, max_archive_bytes):
     """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle.
 
     \f
@@ -216,6 +224,8 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
         ``--workers``, fx: local Dask workers (0: serial).
     phase_fit : str
         ``--phase-fit``, tones: ``auto``, ``line`` or ``quadratic``.
+    ground_model : str
+        ``--ground-model``, tones: ``consensus``, ``no-shapiro`` or ``newtonian``.
     quiet : bool
         ``--quiet``: no progress bar.
     max_archive_bytes : int or None
@@ -255,7 +265,7 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
             click.echo(f"wrote {out} (visibilities) and {png}")
         return
     _, summary = correlate_to_files(list(inputs), truth, out, force, quiet=quiet or as_json,
-                                    phase_fit=phase_fit)
+                                    phase_fit=phase_fit, ground_model=ground_model)
     if as_json:
         echo_json(summary)
     else:

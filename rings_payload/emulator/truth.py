@@ -43,6 +43,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from rings_payload import __version__
+from rings_payload.constants import C_M_PER_S
 from rings_payload.errors import RecordingError
 from rings_payload.geometry.angle import theta_of
 from rings_payload.geometry.lighttime import wavefront_at_station1
@@ -110,6 +111,8 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
         g["delay_s"] = wf.delay_s if model.delay_true is model.newtonian else \
             model.true_pair_delay_s(t1)
         g["delay_newtonian_s"] = wf.delay_s
+        if model.delay_true is not model.newtonian:
+            g["ground_model_residual_s"] = g["delay_s"][()] - ground_model_delay_s(model, t1)
         g["theta_rad"] = theta_of(wf)
         g["baseline_m"] = np.linalg.norm(wf.x2_m - wf.x1_m, axis=1)
         for j, st in enumerate(scn.stations):
@@ -146,6 +149,26 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
             fg.attrs[key] = v
         fg.attrs["events_json"] = json.dumps(events or {}, default=str)
     return path
+
+
+def ground_model_delay_s(model, t1_s) -> np.ndarray:
+    """What the ground's consensus model (:mod:`rings_payload.correlator.consensus`) gives
+    for ``t1 - t2`` on the *true* orbits and target: the truth minus it is the ground
+    model's own error, apart from its orbit and prior errors (``ground_model_residual_s``).
+    """
+    from rings_payload.correlator.apriori import pair_delay_s
+    from rings_payload.correlator.consensus import ConsensusModel
+    from rings_payload.geometry.delaypoly import DelayPolynomial
+
+    T = model.scenario.duration_s
+    r0 = float(np.linalg.norm(model.target_true.position_m(0.0)[0])) / C_M_PER_S
+    cm = ConsensusModel(model.scenario.epoch, -r0 - 150.0, T + 62.0)
+    ref = cm.light_time_s(model.eph_true[0], model.target_true, 0.0)[0]
+    lo, hi = float(np.min(t1_s)) - 2.0, float(np.max(t1_s)) + 2.0
+    d = [DelayPolynomial.fit(
+        lambda t, e=e: cm.relative_delay_s(e, model.target_true, ref, t), lo, hi)
+        for e in model.eph_true]
+    return np.array([pair_delay_s(d, float(t)) for t in np.atleast_1d(t1_s)])
 
 
 @dataclass
