@@ -19,7 +19,6 @@ module rings_channel #(
     parameter LUT_AMP_BITS = 12,
     parameter UPDATE_SAMPLES = 64,
     parameter SCHED_ADDR_BITS = 6,
-    parameter ROM_FILE = "nco_quarter.hex",
     parameter MIX_BITS = 22,
     parameter CIC_ORDER = 3,
     parameter CIC_RATIO = 8,
@@ -110,7 +109,7 @@ module rings_channel #(
 
     // 2: NCO (latency 2)
     rings_nco #(ACC_BITS, LUT_ADDR_BITS, LUT_AMP_BITS, UPDATE_SAMPLES, SCHED_ADDR_BITS,
-                ROM_FILE, MUT_W) nco (
+                MUT_W) nco (
         clk, rst, adc_valid, cfg_we, cfg_addr, cfg_data, lo_valid, lo_cos, lo_sin);
 
     // 3: mixer, y = x (cos - j sin), exact (latency 3)
@@ -149,9 +148,8 @@ module rings_channel #(
     genvar s;
     generate
         for (s = 1; s <= K; s = s + 1) begin : halfband
-            rings_decim_fir #(MIX_BITS, MIX_BITS, HB_COEF_BITS, HB_TAPS, 2,
-                              (HB_LANES >> (8 * (s - 1))) & 8'hff, HB_ACC_BITS,
-                              (HB_DEPTH_BITS >> (8 * (s - 1))) & 8'hff, 4'h4, 0) hb (
+            rings_halfband #(MIX_BITS, HB_COEF_BITS, HB_TAPS, (HB_LANES >> (8 * (s - 1))) & 8'hff,
+                             HB_ACC_BITS, (HB_DEPTH_BITS >> (8 * (s - 1))) & 8'hff) hb (
                 clk, rst, cfg_we, cfg_addr, cfg_data, hv[s-1], hi[s-1], hq[s-1],
                 hv[s], hi[s], hq[s], hb_clip[s]);
             assign hb_valid[s-1] = hv[s];

@@ -169,3 +169,31 @@ module rings_decim_fir #(
         end
     end
 endmodule
+
+// A half-band (stage 4a): rings_decim_fir decimating by 2 with the half-band coefficients
+// (configuration page 4); its own module so that the synthesis report names it.
+module rings_halfband #(
+    parameter BITS = 22,
+    parameter COEF_BITS = 18,
+    parameter TAPS = 11,
+    parameter LANES = 1,
+    parameter ACC_BITS = 44,
+    parameter DEPTH_BITS = 4
+) (
+    input  wire                   clk,
+    input  wire                   rst,
+    input  wire                   cfg_we,
+    input  wire [15:0]            cfg_addr,
+    input  wire [63:0]            cfg_data,
+    input  wire                   in_valid,
+    input  wire signed [BITS-1:0] in_i,
+    input  wire signed [BITS-1:0] in_q,
+    output wire                   out_valid,
+    output wire signed [BITS-1:0] out_i,
+    output wire signed [BITS-1:0] out_q,
+    output wire [1:0]             clipped
+);
+    rings_decim_fir #(BITS, BITS, COEF_BITS, TAPS, 2, LANES, ACC_BITS, DEPTH_BITS, 4'h4, 0)
+        core (clk, rst, cfg_we, cfg_addr, cfg_data, in_valid, in_i, in_q, out_valid, out_i,
+              out_q, clipped);
+endmodule

@@ -1,8 +1,9 @@
 // RINGS receiver, stage 2: NCO (firmware_model/nco.py) with the open-loop Doppler schedule.
 // W-bit phase accumulator, FTW running sum (FTW += F1[i] every U samples, FTW = F0[i+1] at
 // each interval boundary, the last F1 kept past the schedule's end), quarter-wave ROM of
-// 2^(P-2) + 1 words (the model's table, firmware_model.nco.lut, written to ROM_FILE by the
-// generator).  Sample n uses acc[n], the value before its increment.  Latency 2 clocks.
+// 2^(P-2) + 1 words (the model's table, firmware_model.nco.lut, written by the generator to
+// rings_nco_rom.vh, included below).  Sample n uses acc[n], the value before its increment.
+// Latency 2 clocks.
 // Schedule memory and registers are written through the configuration port (see
 // firmware_model/README.md, "RTL port contract"); reset loads acc0 and F0[0].
 module rings_nco #(
@@ -11,7 +12,6 @@ module rings_nco #(
     parameter LUT_AMP_BITS = 12,
     parameter UPDATE_SAMPLES = 64,
     parameter SCHED_ADDR_BITS = 6,
-    parameter ROM_FILE = "nco_quarter.hex",
     parameter MUTATE_WIDTH = 0          // test only: 1 makes the accumulator one bit narrower
 ) (
     input  wire                           clk,
@@ -31,7 +31,8 @@ module rings_nco #(
     localparam SD = 1 << SCHED_ADDR_BITS;
 
     reg [LUT_AMP_BITS-2:0] rom [0:Q];           // magnitudes, peak 2^(A-1) - 1
-    initial $readmemh(ROM_FILE, rom);
+`include "rings_nco_rom.vh"
+
 
     // configuration: acc0, updates per interval (L_s / U), number of intervals, schedule
     reg [ACC_BITS-1:0] cfg_acc0;
