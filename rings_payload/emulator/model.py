@@ -48,6 +48,10 @@ from rings_payload.signal.linkbudget import LinkBudget, link_budget
 #: ``[propagation]`` with every effect off: the Newtonian, geocentric, vacuum world of old
 PROPAGATION_OFF = {"relativity": False, "solar_plasma_scale": 0.0, "ionosphere_vtec_tecu": 0.0,
                    "plasmasphere_scale": 0.0}
+#: ``[propagation]`` as the world is: relativity, the solar wind at its model density, a
+#: 20 TECU ionosphere and the plasmasphere (not yet the default: issue 27's follow-up)
+PROPAGATION_WORLD = {"relativity": True, "solar_plasma_scale": 1.0, "ionosphere_vtec_tecu": 20.0,
+                     "plasmasphere_scale": 1.0}
 EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
 MARGIN_S = 30.0  # ephemeris span beyond the session on either side
 

@@ -156,19 +156,19 @@ FIELDS: dict[str, tuple[Field, ...]] = {
               doc="1PPS comparisons recorded this long before and after the session"),
     ),
     "propagation": (
-        Field("relativity", "bool", True,
+        Field("relativity", "bool", False,
               doc="truth: light time solved in the BCRS with TDB and the Shapiro delay of the "
                   "Sun, Earth, Moon and Jupiter (false: Newtonian, geocentric)"),
-        Field("solar_plasma_scale", "float", 1.0, 0.0, 100.0,
+        Field("solar_plasma_scale", "float", 0.0, 0.0, 100.0,
               doc="truth: solar-wind electron density, times the Leblanc et al. (1998) "
                   "model (0: none)"),
-        Field("ionosphere_vtec_tecu", "float", 20.0, 0.0, 300.0,
+        Field("ionosphere_vtec_tecu", "float", 0.0, 0.0, 300.0,
               doc="truth: vertical TEC of the Chapman-layer ionosphere (0: none)"),
         Field("ionosphere_hmax_m", "float", 350e3, 150e3, 1000e3,
               doc="height of the ionosphere's peak density"),
         Field("ionosphere_scale_height_m", "float", 60e3, 10e3, 300e3,
               doc="scale height H of the Chapman layer"),
-        Field("plasmasphere_scale", "float", 1.0, 0.0, 100.0,
+        Field("plasmasphere_scale", "float", 0.0, 0.0, 100.0,
               doc="truth: plasmasphere and trough density, times the Sheeley et al. (2001) "
                   "model (0: none)"),
         Field("plasmapause_l", "float", 4.5, 2.0, 10.0,

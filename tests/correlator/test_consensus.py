@@ -10,7 +10,7 @@ from rings_payload.constants import C_M_PER_S, K_PLASMA_M3_PER_S2
 from rings_payload.correlator.apriori import pair_delay_s
 from rings_payload.correlator.consensus import ConsensusModel
 from rings_payload.correlator.pipeline import correlate
-from rings_payload.emulator.model import PROPAGATION_OFF, build
+from rings_payload.emulator.model import PROPAGATION_OFF, PROPAGATION_WORLD, build
 from rings_payload.emulator.session import generate
 from rings_payload.emulator.truth import Truth
 from rings_payload.geometry.delaypoly import DelayPolynomial
@@ -26,7 +26,7 @@ def test_dropping_shapiro_biases_theta_not_delay(tmp_path):
     """Noise off, the default geometry: the consensus model's delay error is < 1 ps and its
     angle error < 0.01 of the angle sigma at the 1.39 ns delay sigma; without its Shapiro term
     the delay is the same (to 0.1 ps: the a priori only refers the phases) and theta moves by -|d theta/d delay| x 4.41 ns."""
-    scn = noise_off()
+    scn = noise_off().replace(propagation=PROPAGATION_WORLD)
     generate(scn, tmp_path)
     coll = sorted(str(p) for p in tmp_path.glob("*.sigmf-collection"))
     tr = Truth.load(tmp_path / "truth.h5")

@@ -30,7 +30,7 @@ from rings_payload.scenario import default
 
 @pytest.fixture(scope="module")
 def world():
-    scn = default()
+    scn = default().replace(propagation=session_model.PROPAGATION_WORLD)
     m = session_model.build(scn)
     sky = SolarSystem(scn.epoch, -600.0, scn.duration_s + 100.0)
     return scn, m, sky
@@ -141,7 +141,7 @@ def test_chapman_layer_column_is_its_vtec():
 def test_grazing_ray_and_occultation():
     """A ray that grazes the ionosphere collects far more than the vertical column (the
     slant path through a spherical shell); a ray through the Earth is refused in one line."""
-    prop = default().propagation
+    prop = default().replace(propagation=session_model.PROPAGATION_WORLD).propagation
     u = np.array([0.0, 1.0, 0.0])
     x = np.array([R_EARTH_EQ_M + 400e3, -4.2e7, 0.0])
     slant = media.earth_tec_m2(prop, x, u, 1e11)
