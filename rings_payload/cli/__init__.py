@@ -6,12 +6,13 @@
 * :mod:`.navigation` -- ``export tdm``;
 * :mod:`.stream` -- ``stream``;
 * :mod:`.studies` -- ``clock``, ``clock-study``, ``availability``, ``campaign``, ``paper``,
-  ``budget``, ``bench``.
+  ``budget``, ``bench``;
+* :mod:`.rtl` -- ``rtl report`` (the reference RTL's FPGA cost).
 
 Importing this package registers every command on :func:`main` (the installed ``rings``).
 """
 
-from rings_payload.cli import emulate, ground, navigation, stream, studies  # noqa: F401  (they register)
+from rings_payload.cli import emulate, ground, navigation, rtl, stream, studies  # noqa: F401  (they register)
 from rings_payload.cli.group import main
 
 __all__ = ["main"]

@@ -36,10 +36,25 @@ def valid_port(stage: str) -> str:
     return VALID_PORT[stage]
 
 
+UNKNOWN = -(1 << 62)  #: a value the simulator printed as x or z (undriven, unknown)
+
+
+def _int(token: str) -> int:
+    try:
+        return int(token)
+    except ValueError:  # x, z, or digits mixed with them
+        return UNKNOWN
+
+
 def read_log(path: Path, columns: int = 3) -> np.ndarray:
-    """A harness log as int64, shape ``(n, columns)`` (empty when the file is)."""
+    """A harness log as int64, shape ``(n, columns)`` (empty when the file is); an ``x`` or
+    ``z`` value becomes :data:`UNKNOWN`."""
     text = path.read_text(encoding="ascii") if path.exists() else ""
-    return np.array(text.split(), dtype=np.int64).reshape(-1, columns)
+    return np.array([_int(t) for t in text.split()], dtype=np.int64).reshape(-1, columns)
+
+
+def _show(values) -> tuple:
+    return tuple("x" if v == UNKNOWN else v for v in values)
 
 
 def stage_verdict(stage: str, log: np.ndarray, want: np.ndarray, decimation: int,
@@ -54,7 +69,7 @@ def stage_verdict(stage: str, log: np.ndarray, want: np.ndarray, decimation: int
            "latency_clocks": [int(lat.min()), int(lat.max())] if m else None, "problem": None}
     if diff.size:
         k = int(diff[0])
-        e, g = tuple(int(x) for x in want[k]), tuple(int(x) for x in got[k])
+        e, g = tuple(int(x) for x in want[k]), _show(int(x) for x in got[k])
         out["first_mismatch"] = {"sample": k, "expected": list(e), "got": list(g)}
         out["problem"] = (f"stage {stage}: MISMATCH at sample {k}: expected (I, Q) = {e}, "
                           f"got {g} ({diff.size} of {m} samples differ)")
@@ -85,7 +100,7 @@ def _latches(v: Vector, work: Path, pps: list, counter_t0: int) -> dict:
     want = latch(TimestampConfig(f, counter_t0), [t for _, _, t in pps], 0.0, v.adc_rate_hz)
     path = work / "out_latch.txt"
     rows = path.read_text(encoding="ascii").split("\n") if path.exists() else []
-    got = [int(r.split()[1]) for r in rows if r.strip()]
+    got = [_int(r.split()[1]) for r in rows if r.strip()]
     out = {"expected": [str(w) for w in want], "got": [str(g) for g in got], "problem": None}
     if got != want:
         k = next((i for i, (a, b) in enumerate(zip(got, want, strict=False)) if a != b),
@@ -102,7 +117,7 @@ def _counters(v: Vector, ch: Channel, work: Path) -> dict:
     if path.exists():
         for row in path.read_text(encoding="ascii").splitlines():
             name, value = row.split()
-            have[name] = int(value)
+            have[name] = None if _int(value) == UNKNOWN else int(value)
     keys = ["cic_saturated", *(["halfband_saturated"] if v.config.halfband.count else []),
             "fir_saturated", "requant_saturated"]
     want = {k: ch.counters[k] for k in keys if k in ch.counters}

@@ -99,9 +99,12 @@ def run_vector(path: str | Path, build_root: Path, rtl: list[Path] | None = None
     runner.build(sources=sources, hdl_toplevel="rings_tb", includes=[work],
                  defines={"RINGS_TOP": top, **(defines or {})}, build_dir=work, always=True,
                  log_file=work / "build.log")
-    runner.test(test_module="firmware_model.rtl.tb.cocotb_channel", hdl_toplevel="rings_tb",
-                build_dir=work, test_dir=work, extra_env={"RINGS_TB_JOB": json.dumps(job)},
-                log_file=work / "sim.log")
+    try:
+        runner.test(test_module="firmware_model.rtl.tb.cocotb_channel",
+                    hdl_toplevel="rings_tb", build_dir=work, test_dir=work,
+                    extra_env={"RINGS_TB_JOB": json.dumps(job)}, log_file=work / "sim.log")
+    except SystemExit:  # cocotb's runner exits when a test fails: the verdict says why
+        pass
     report = work / "report.json"
     if not report.exists():
         tail = (work / "sim.log").read_text(errors="replace").splitlines()[-5:]
