@@ -87,7 +87,7 @@ class GroundModel:
         ]
         tm = metas[0].get("rings:time", {})
         terms = GROUND_MODELS[model]
-        if tm.get("light_time") == "newtonian":  # the emulator's vacuum world (PROPAGATION_OFF)
+        if tm.get("light_time", "newtonian") == "newtonian":  # the vacuum world, older files
             terms = None
         if terms is None:
             self.delay = self.newtonian

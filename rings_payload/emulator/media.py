@@ -59,6 +59,7 @@ LEBLANC_TERMS = ((3.3e5, 2), (4.1e6, 4), (8.0e7, 6))
 def _line_integral(p: float, s0: float, s1: float, n: int) -> float:
     """``int_{s0}^{s1} ds / (p^2 + s^2)^(n/2)`` for ``n`` in 2, 4, 6 (closed forms)."""
     def prim(s):
+        """The primitive at ``s`` (along-ray metres from the closest approach)."""
         q = p * p + s * s
         at = math.atan2(s, p)
         if n == 2:
@@ -132,6 +133,7 @@ def earth_tec_m2(prop, x_m: np.ndarray, u: np.ndarray, length_m: float) -> float
     vtec = prop.ionosphere_vtec_tecu * TECU_PER_M2
 
     def density(s):
+        """Electron density (m^-3) at ``s`` metres along the ray."""
         r = x_m + s * u
         rn = math.sqrt(float(r @ r))
         n = 0.0

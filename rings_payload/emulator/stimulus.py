@@ -43,7 +43,7 @@ import numpy as np
 from firmware_model.formats import rhaz_float
 from rings_payload import __version__
 from rings_payload.emulator.analog import input_rms, station_input
-from rings_payload.emulator.metadata import latches_for, orbit_meta, pps_meta
+from rings_payload.emulator.metadata import latches_for, light_time_model, orbit_meta, pps_meta
 from rings_payload.emulator.model import SessionModel, build
 from rings_payload.emulator.plan import plan_station
 from rings_payload.emulator.truth import write_truth
@@ -264,7 +264,7 @@ class StationStimulus:
             "rings:station_id": st.id,
             "rings:station_index": j,
             "rings:time": {"epoch_utc": format_utc(scn.epoch), "start_s": plan.t_adc0_s,
-                           "clock": scn.clock.preset,
+                           "clock": scn.clock.preset, "light_time": light_time_model(scn),
                            "gnss_1pps": pps_meta(model, j, latches_for(
                                model, j, plan.adc_rate_hz, plan.t_adc0_s))},
             "rings:stimulus": {

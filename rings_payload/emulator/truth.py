@@ -22,6 +22,8 @@ Layout::
                            payload did per recording (frames dropped and corrupted on the
                            link, buffer drops, ADC clipping, ...)
 
+Size: the writer, the reader and the ground-model residual they share the layout of.
+
 A truth file identifies its session so that it is never compared with another's recordings
 (:meth:`Truth.check_recordings`): the session name, the stations and their indices, the
 epoch, and what the ground was told (the tables every recording carries: they differ with

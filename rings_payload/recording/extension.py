@@ -48,7 +48,7 @@ GLOBAL_FIELDS: tuple[tuple[str, str, bool, str], ...] = (
      "with sigma_s and class: offset_s directly (fast receiver) or the timestamp unit's "
      "latched words latch with frac_bits, counter_at_t0, t0_s, counter_rate_hz), "
      "light_time ('relativistic': the ground applies its consensus model; 'newtonian': "
-     "an emulated vacuum, geocentric world; absent: relativistic)"),
+     "an emulated vacuum, geocentric world; absent: newtonian, as files from before it)"),
     ("rings:receiver", "object", True,
      "receiver model ('firmware' or 'fast'), input_rate_hz, decimation, output_bits, "
      "scale_counts_per_unit, agc_rms_fraction, noise_variance_ratio, sample_time_convention, "

@@ -25,7 +25,8 @@ def _run(tmp_path, scn, **kw):
 def test_dropping_shapiro_biases_theta_not_delay(tmp_path):
     """Noise off, the default geometry: the consensus model's delay error is < 1 ps and its
     angle error < 0.01 of the angle sigma at the 1.39 ns delay sigma; without its Shapiro term
-    the delay is the same (to 0.1 ps: the a priori only refers the phases) and theta moves by -|d theta/d delay| x 4.41 ns."""
+    the delay is the same (to 0.1 ps: the a priori only refers the phases) and theta moves by
+    -|d theta/d delay| x 4.41 ns."""
     scn = noise_off().replace(propagation=PROPAGATION_WORLD)
     generate(scn, tmp_path)
     coll = sorted(str(p) for p in tmp_path.glob("*.sigmf-collection"))
