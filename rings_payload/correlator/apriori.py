@@ -17,7 +17,7 @@ import numpy as np
 
 from rings_payload.constants import C_M_PER_S
 from rings_payload.correlator.consensus import TERMS, ConsensusModel
-from rings_payload.geometry.delaypoly import DelayPolynomial, reception_times
+from rings_payload.geometry.delaypoly import DelayPolynomial, pair_delay_s, reception_times
 from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
 from rings_payload.geometry.orbits import TableEphemeris
 from rings_payload.geometry.target import TabulatedTarget
@@ -242,13 +242,3 @@ class GroundModel:
         var = (b * self.prior_direction_sigma_rad) ** 2 + sum(s * s for s in self.od_sigma_m)
         return float(np.sqrt(var)) / C_M_PER_S
 
-
-def pair_delay_s(delay: list[DelayPolynomial], t1_s: float) -> float:
-    """``t1 - t2`` of the wavefront station 1 receives at ``t1_s`` under the two stations'
-    relative delay models: ``u = dtau_1(t1) - dtau_2(t1 - u)``, 6 fixed-point steps from
-    ``u = 0`` (contracting by ``|d dtau_2 / dt|``, ~1e-5)."""
-    a = float(delay[0](t1_s)[0])
-    u = 0.0
-    for _ in range(6):
-        u = a - float(delay[1](t1_s - u)[0])
-    return u

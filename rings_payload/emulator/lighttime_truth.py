@@ -78,10 +78,11 @@ def station_event(sky: SolarSystem, eph: Ephemeris, t_s):
     """
     t = np.atleast_1d(np.asarray(t_s, dtype=float))
     x = eph.position_m(t)
-    s0 = t + sky.tdb_minus_tt_s(t)
+    d = sky.tdb_minus_tt_s(t)
+    s0 = t + d
     v_e = sky.earth_velocity_m_per_s(s0)
     vx = np.einsum("ij,ij->i", v_e, x)
-    s = LD(1) * t + LD(1) * sky.tdb_minus_tt_s(t) + LD(1) * vx / C_M_PER_S**2
+    s = LD(1) * t + LD(1) * d + LD(1) * vx / C_M_PER_S**2
     u = sky.external_potential(s0) / C_M_PER_S**2
     xs = x * (1.0 - u)[:, None] - 0.5 * (vx / C_M_PER_S**2)[:, None] * v_e
     X = LD(1) * sky.earth_m(s.astype(float)) + LD(1) * xs
@@ -95,8 +96,8 @@ def target_position(sky: SolarSystem, target: Target, e):
     return LD(1) * sky.earth_m(ef) + LD(1) * target.position_m(label)
 
 
-def shapiro_s(sky: SolarSystem, X, s, XT, e, bodies=tuple(SHAPIRO_BODIES)):
-    """The Shapiro delay of each ray (s, long double): target at ``(e, XT)`` to ``(s, X)``.
+def shapiro_s(sky: SolarSystem, X, s, XT, bodies=tuple(SHAPIRO_BODIES)):
+    """The Shapiro delay of each ray (s, long double): target at ``XT`` to ``(s, X)``.
 
     Each body is taken at the time the ray passes closest to it (its position at the
     reception, then at the closest-approach time along the straight ray, clamped to the
@@ -140,7 +141,7 @@ def emission(sky: SolarSystem, eph: Ephemeris, target: Target, t_s):
     e = s - _norm(X - target_position(sky, target, s)) / C
     for _ in range(_ITER):
         XT = target_position(sky, target, e)
-        e = s - _norm(X - XT) / C - shapiro_s(sky, X, s, XT, e)
+        e = s - _norm(X - XT) / C - shapiro_s(sky, X, s, XT)
     return e, s, X, target_position(sky, target, e)
 
 

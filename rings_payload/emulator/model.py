@@ -104,6 +104,7 @@ class SessionModel:
     tone_delay: list[list[DelayPolynomial]] | None = None
     media: Media | None = None
     newtonian: list[DelayPolynomial] | None = None
+    consensus: object | None = None  # the ground's ConsensusModel its predicts came from
 
     def delay_of_tone(self, j: int, k: int) -> DelayPolynomial:
         """The light-time model tone ``k`` reaches station ``j`` with: ``delay_true[j]`` plus
@@ -113,7 +114,7 @@ class SessionModel:
     def true_pair_delay_s(self, t1_s) -> np.ndarray:
         """The true non-dispersive ``t1 - t2`` of the wavefronts station 1 receives at
         ``t1_s`` (from ``delay_true``: relativistic when ``[propagation].relativity``)."""
-        from rings_payload.correlator.apriori import pair_delay_s
+        from rings_payload.geometry.delaypoly import pair_delay_s
 
         return np.array([pair_delay_s(self.delay_true, float(t))
                          for t in np.atleast_1d(t1_s)])
@@ -297,7 +298,7 @@ def build(scn: Scenario) -> SessionModel:
     ref_g = DelayReference.at(eph_ground[0], prior, 0.0)
     newtonian = [delay_model(e, target, ref_t, -2.0, T + 2.0) for e in eph_true]
     delay_true, tone_delay, media = _world(scn, eph_true, target, newtonian, r0)
-    predicts = _predicts(scn, eph_ground, prior, ref_g)
+    predicts, consensus = _predicts(scn, eph_ground, prior, ref_g)
     fs = scn.receiver.channel_rate_hz
     budgets = [[link_budget(scn.link, t.freq_hz, rng_m, fs, t.power_fraction)
                 for t in scn.tones] for rng_m in link_ranges_m(scn, target)]
@@ -306,22 +307,23 @@ def build(scn: Scenario) -> SessionModel:
     clocks, pps, sigma = _clocks(scn, faults, ss_clock, ss_gnss)
     return SessionModel(scn, eph_true, eph_ground, offsets, target, prior, delay_true, predicts,
                         budgets, tx_phase, ss_noise.spawn(len(scn.stations) * len(scn.tones)),
-                        clocks, pps, sigma, faults, tone_delay, media, newtonian)
+                        clocks, pps, sigma, faults, tone_delay, media, newtonian, consensus)
 
 
-def _predicts(scn: Scenario, eph_ground, prior, ref_g) -> list[DelayPolynomial]:
-    """The predicts the NCOs follow: the ground's own a-priori model of each station's delay
-    (its consensus model, :mod:`rings_payload.correlator.consensus`, in a relativistic
-    world; the Newtonian light time in the vacuum one)."""
+def _predicts(scn: Scenario, eph_ground, prior, ref_g):
+    """The predicts the NCOs follow, and the model they came from: the ground's own a-priori
+    model of each station's delay (its consensus model,
+    :mod:`rings_payload.correlator.consensus`, in a relativistic world; the Newtonian light
+    time, and None, in the vacuum one)."""
     T = scn.duration_s
     if not scn.propagation.relativity:
-        return [delay_model(e, prior, ref_g, -2.0, T + 2.0) for e in eph_ground]
+        return [delay_model(e, prior, ref_g, -2.0, T + 2.0) for e in eph_ground], None
     from rings_payload.correlator.consensus import ConsensusModel
 
     cm = ConsensusModel(scn.epoch, -2.0 - ref_g.tau_s - 120.0, T + 62.0)
     tau_ref = cm.light_time_s(eph_ground[0], prior, 0.0)[0]
     return [DelayPolynomial.fit(lambda t, e=e: cm.relative_delay_s(e, prior, tau_ref, t),
-                                -2.0, T + 2.0) for e in eph_ground]
+                                -2.0, T + 2.0) for e in eph_ground], cm
 
 
 def _world(scn: Scenario, eph_true, target, newtonian, r0_s: float):

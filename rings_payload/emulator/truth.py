@@ -158,13 +158,14 @@ def ground_model_delay_s(model, t1_s) -> np.ndarray:
     for ``t1 - t2`` on the *true* orbits and target: the truth minus it is the ground
     model's own error, apart from its orbit and prior errors (``ground_model_residual_s``).
     """
-    from rings_payload.correlator.apriori import pair_delay_s
     from rings_payload.correlator.consensus import ConsensusModel
-    from rings_payload.geometry.delaypoly import DelayPolynomial
+    from rings_payload.geometry.delaypoly import DelayPolynomial, pair_delay_s
 
-    T = model.scenario.duration_s
-    r0 = float(np.linalg.norm(model.target_true.position_m(0.0)[0])) / C_M_PER_S
-    cm = ConsensusModel(model.scenario.epoch, -r0 - 150.0, T + 62.0)
+    cm = model.consensus  # the one the session's predicts came from (one DE421 read)
+    if cm is None:
+        T = model.scenario.duration_s
+        r0 = float(np.linalg.norm(model.target_true.position_m(0.0)[0])) / C_M_PER_S
+        cm = ConsensusModel(model.scenario.epoch, -r0 - 150.0, T + 62.0)
     ref = cm.light_time_s(model.eph_true[0], model.target_true, 0.0)[0]
     lo, hi = float(np.min(t1_s)) - 2.0, float(np.max(t1_s)) + 2.0
     d = [DelayPolynomial.fit(

@@ -330,3 +330,14 @@ def delay_cycles(freq_hz, t, t_lo, h, tau0, coef, out):
     for n in range(t.size):
         c, _ = cycles_at(freq_hz, t[n], t_lo, h, tau0, coef)
         out[n] = c - math.floor(c)
+
+
+def pair_delay_s(delay: list[DelayPolynomial], t1_s: float) -> float:
+    """``t1 - t2`` of the wavefront station 1 receives at ``t1_s`` under the two stations'
+    relative delay models: ``u = dtau_1(t1) - dtau_2(t1 - u)``, 6 fixed-point steps from
+    ``u = 0`` (contracting by ``|d dtau_2 / dt|``, ~1e-5)."""
+    a = float(delay[0](t1_s)[0])
+    u = 0.0
+    for _ in range(6):
+        u = a - float(delay[1](t1_s - u)[0])
+    return u

@@ -7,13 +7,12 @@ import pytest
 from conftest import noise_off
 
 from rings_payload.constants import C_M_PER_S, K_PLASMA_M3_PER_S2
-from rings_payload.correlator.apriori import pair_delay_s
 from rings_payload.correlator.consensus import ConsensusModel
 from rings_payload.correlator.pipeline import correlate
 from rings_payload.emulator.model import PROPAGATION_OFF, PROPAGATION_WORLD, build
 from rings_payload.emulator.session import generate
 from rings_payload.emulator.truth import Truth
-from rings_payload.geometry.delaypoly import DelayPolynomial
+from rings_payload.geometry.delaypoly import DelayPolynomial, pair_delay_s
 
 
 def _run(tmp_path, scn, **kw):

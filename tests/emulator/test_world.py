@@ -17,13 +17,13 @@ from rings_payload.constants import (
     R_SUN_M,
     TECU_PER_M2,
 )
-from rings_payload.correlator.apriori import pair_delay_s
 from rings_payload.correlator.consensus import ConsensusModel
 from rings_payload.emulator import lighttime_truth as lt
 from rings_payload.emulator import media
 from rings_payload.emulator import model as session_model
 from rings_payload.emulator.spacetime import SolarSystem
 from rings_payload.errors import ScenarioError
+from rings_payload.geometry.delaypoly import pair_delay_s
 from rings_payload.geometry.ephemeris import de421, skyfield_time
 from rings_payload.scenario import default
 
@@ -41,8 +41,8 @@ def test_shapiro_closed_form_is_the_ray_integral(world):
     straight ray: quadrature of that integral for the Sun on the default session's ray."""
     scn, m, sky = world
     t = np.array([10.0])
-    e, s, X, XT = lt.emission(sky, m.eph_true[0], m.target_true, t)
-    got = float(lt.shapiro_s(sky, X, s, XT, e, bodies=("sun",))[0])
+    _, s, X, XT = lt.emission(sky, m.eph_true[0], m.target_true, t)
+    got = float(lt.shapiro_s(sky, X, s, XT, bodies=("sun",))[0])
     # the Sun where shapiro_s takes it: at the ray's closest approach (it moves < 5 km)
     a, b = XT[0].astype(float), X[0].astype(float)
     sun = sky.earth_m(float(s[0]))[0] + sky.body_m("sun", float(s[0]))[0]
