@@ -191,3 +191,13 @@ def test_one_conftest():
     replaces the first for every test file collected after it."""
     found = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "tests").rglob("conftest.py"))
     assert found == ["tests/conftest.py"], found
+
+
+def test_test_module_names_are_unique():
+    """Test folders have no ``__init__.py``, so pytest imports each test file under its bare
+    name (rootdir-relative "prepend" import mode); two files of the same name in different
+    folders stop collection with "import file mismatch" on a clean checkout."""
+    names: dict[str, list[str]] = {}
+    for path in (ROOT / "tests").rglob("*.py"):
+        names.setdefault(path.name, []).append(path.relative_to(ROOT).as_posix())
+    assert {n: p for n, p in names.items() if len(p) > 1} == {}
