@@ -11,11 +11,14 @@ interpolated to any sample time by a cubic spline -- smooth, so noise above 0.5 
 represented (for atomic clocks it is a white-PM floor far below the thermal noise of a
 deep-space tone).  Faults add ``jumps(t) = step H(t - t_a) + dy (t - t_b) H(t - t_b)``: a
 time (phase) jump and a frequency jump, exact at any instant (not smoothed by the spline).
+An optional deterministic term ``extra(t)`` (the proper time of an orbiting clock against TT,
+:mod:`rings_payload.emulator.propertime`) joins the smooth part.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -49,6 +52,10 @@ class StationClock:
         ``(step_s, step_at_s, freq_step, freq_step_at_s)``: a time step of ``step_s`` from
         ``t >= step_at_s`` and a fractional-frequency step ``freq_step`` from
         ``t >= freq_step_at_s``.  None: no jumps.
+    extra_s : callable, optional
+        ``t_s -> seconds``: a smooth deterministic term added to ``x`` (evaluated on the
+        1 s grid and splined with the rest).  None: none, and ``x`` is bit-identical to a
+        clock built without the argument.
 
     Attributes
     ----------
@@ -56,6 +63,8 @@ class StationClock:
         The 1 s grid (s).
     x_grid_s : numpy.ndarray
         ``x`` on that grid, jumps included (s).
+    extra_grid_s : numpy.ndarray or None
+        ``extra_s`` on that grid (s), part of ``x_grid_s``; None without it.
 
     Notes
     -----
@@ -67,7 +76,8 @@ class StationClock:
 
     def __init__(self, h: dict, t_lo_s: float, t_hi_s: float, rng: np.random.Generator,
                  offset_s: float = 0.0, rate: float = 0.0, drift_per_s: float = 0.0,
-                 jumps: tuple[float, float, float, float] | None = None):
+                 jumps: tuple[float, float, float, float] | None = None,
+                 extra_s: Callable | None = None):
         # jumps: (step_s, step_at_s, freq_step, freq_step_at_s)
         self.jumps = jumps
         lo = math.floor(t_lo_s)
@@ -79,6 +89,9 @@ class StationClock:
             noise = np.concatenate([gen.next(min(CHUNK, n - i)) for i in range(0, n, CHUNK)])
         t = self.t_s
         smooth = offset_s + rate * t + 0.5 * drift_per_s * t * t + noise
+        self.extra_grid_s = None if extra_s is None else np.asarray(extra_s(t), dtype=float)
+        if self.extra_grid_s is not None:
+            smooth = smooth + self.extra_grid_s
         self._spline = CubicSpline(self.t_s, smooth)
         self.x_grid_s = smooth + self._jumps(t)
 

@@ -304,7 +304,7 @@ def build(scn: Scenario) -> SessionModel:
                 for t in scn.tones] for rng_m in link_ranges_m(scn, target)]
     tx_phase = np.random.default_rng(ss_tx).uniform(0, 2 * np.pi, len(scn.tones))
     faults = Faults.of(scn)
-    clocks, pps, sigma = _clocks(scn, faults, ss_clock, ss_gnss)
+    clocks, pps, sigma = _clocks(scn, faults, ss_clock, ss_gnss, eph_true)
     return SessionModel(scn, eph_true, eph_ground, offsets, target, prior, delay_true, predicts,
                         budgets, tx_phase, ss_noise.spawn(len(scn.stations) * len(scn.tones)),
                         clocks, pps, sigma, faults, tone_delay, media, newtonian, consensus)
@@ -361,10 +361,12 @@ def _world(scn: Scenario, eph_true, target, newtonian, r0_s: float):
     return delay_true, tone_delay, media
 
 
-def _clocks(scn: Scenario, faults: Faults, ss_clock, ss_gnss):
-    """Each station's clock and its 1PPS comparisons (the faults' clock jumps and GNSS
-    outage applied); a station with no clock error of any kind gets None and None."""
-    ck = scn.clock
+def _clocks(scn: Scenario, faults: Faults, ss_clock, ss_gnss, eph_true):
+    """Each station's clock and its 1PPS comparisons (faults' jumps and GNSS outage, and with
+    relativity the proper time, :mod:`.propertime`); None, None for a perfect clock in TT."""
+    from rings_payload.emulator.propertime import clock_term
+
+    rel, ck = scn.propagation.relativity, scn.clock
     h = clock_presets.get(ck.preset, "[clock].preset").h
     sigma = ck.gnss_sigma_s
     if math.isnan(sigma):
@@ -374,13 +376,14 @@ def _clocks(scn: Scenario, faults: Faults, ss_clock, ss_gnss):
     for j, (st, sc_, sg) in enumerate(zip(scn.stations, ss_clock.spawn(len(scn.stations)),
                                           ss_gnss.spawn(len(scn.stations)), strict=True)):
         jj = faults.clock_jumps(j)
-        if (not h and st.clock_offset_s == 0 and st.clock_rate == 0
+        if (not h and not rel and st.clock_offset_s == 0 and st.clock_rate == 0
                 and st.clock_drift_per_s == 0 and jj is None):
             clocks.append(None)
             pps.append(None)
             continue
+        extra = clock_term(eph_true[j], -margin - 5.0, T + margin + 5.0) if rel else None
         c = StationClock(h, -margin - 5.0, T + margin + 5.0, np.random.default_rng(sc_),
-                         st.clock_offset_s, st.clock_rate, st.clock_drift_per_s, jj)
+                         st.clock_offset_s, st.clock_rate, st.clock_drift_per_s, jj, extra)
         clocks.append(c)
         if sigma is None:
             pps.append(None)

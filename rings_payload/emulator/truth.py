@@ -15,7 +15,9 @@ Layout::
                            ground_pos_m (the ground's table at t_s: rings:ephemeris.pos_m)
     /target_apriori        t_s, pos_m: the ground's a-priori target (rings:target_apriori)
     /clock/<id>            attrs preset, tau0_s; datasets t_s, x_s (true clock time error on
-                           its 1 s grid; absent for a perfect clock)
+                           its 1 s grid; absent for a perfect clock), proper_time_s (the
+                           part of x_s that is the clock's proper time against TT, with
+                           [propagation].relativity: emulator.propertime)
     /tones/<name>          attrs freq_hz, tx_phase_rad
     /link/<id>/<tone>      attrs: the link budget (LinkBudget fields)
     /faults                attrs: the scenario's [faults] table, and events_json: what the
@@ -134,6 +136,8 @@ def write_truth(path: Path, model, force: bool = False, events: dict | None = No
             cg.attrs["tau0_s"] = 1.0
             if clock is not None:
                 cg["t_s"], cg["x_s"] = clock.t_s, clock.x_grid_s
+                if clock.extra_grid_s is not None:  # only the proper time, so far
+                    cg["proper_time_s"] = clock.extra_grid_s
         for k, tone in enumerate(scn.tones):
             tg = f.create_group(f"tones/{tone.name}")
             tg.attrs["freq_hz"] = tone.freq_hz
@@ -192,6 +196,9 @@ class Truth:
     clock_x : dict
         ``station_id -> (t_s, x_s)`` (the true time error on its grid), or None for a
         perfect clock.
+    proper_time : dict
+        ``station_id -> (t_s, proper_time_s)``: the part of ``x_s`` that is the clock's
+        proper time against TT (``[propagation].relativity``); empty without it.
     session : str or None
         The session's name (None: not recorded).
     epoch_utc : str or None
@@ -214,6 +221,7 @@ class Truth:
     epoch_utc: str | None = None
     ground_tables: dict = field(default_factory=dict)
     prior_table: tuple | None = None
+    proper_time: dict = field(default_factory=dict)
 
     @classmethod
     def load(cls, path: str | Path) -> Truth:
@@ -241,10 +249,12 @@ class Truth:
             with h5py.File(path, "r") as f:
                 g = f["wavefront"]
                 t1, d, th = g["t1_s"][()], g["delay_s"][()], g["theta_rad"][()]
-                snr, ids, clk, tables = {}, [], {}, {}
+                snr, ids, clk, tables, tau = {}, [], {}, {}, {}
                 for sid in f["clock"]:
                     g = f[f"clock/{sid}"]
                     clk[sid] = (g["t_s"][()], g["x_s"][()]) if "x_s" in g else None
+                    if "proper_time_s" in g:
+                        tau[sid] = (g["t_s"][()], g["proper_time_s"][()])
                 for sid in f["link"]:
                     st = f[f"stations/{sid}"]
                     ids.append((int(st.attrs["index"]), sid))
@@ -263,7 +273,8 @@ class Truth:
                         session = None
                 epoch = _text_attr(f.attrs, "epoch_utc")
             return cls(path, t1, d, th, snr, [sid for _, sid in sorted(ids)], clk,
-                       session if isinstance(session, str) else None, epoch, tables, prior)
+                       session if isinstance(session, str) else None, epoch, tables, prior,
+                       tau)
         except FileNotFoundError as e:
             raise RecordingError(f"{path}: no such truth file") from e
         except (OSError, KeyError, ValueError, TypeError) as e:
