@@ -15,7 +15,18 @@ source          what is on
 ``od_10m``      ordinary GEO orbit knowledge, 10 m
 ``od_100m``     100 m
 ``all``         the scenario as it is
+``noiseless``   nothing: no noise, perfect clocks and orbits, the vacuum world -- the
+                chain's own floor (fixed point, quantisation of a noiseless tone)
+``relativity``  the truth's relativistic world (``[propagation].relativity``) alone, noiseless
+``plasma``      the scenario's solar plasma alone, noiseless
+``ionosphere``  the scenario's ionosphere and plasmasphere alone, noiseless
 ==============  ============================================================================
+
+Every source but ``all`` and the three propagation ones runs in the vacuum world
+(:data:`rings_payload.emulator.model.PROPAGATION_OFF`), so each row holds one term.  The
+propagation sources are biases, not noise: the budget reads their sessions' *mean* angle
+error (:meth:`Spread.mean_ci95`) against what each session's truth predicts,
+:func:`rings_payload.budget.propagation.angle_terms_s` (``predicted_<term>_s``).
 
 In every one-source run the ground's a-priori target is exact (the navigation prior is not a
 term of the paper's budget; its error only moves the non-dispersive phase).
@@ -31,6 +42,9 @@ not test against (:func:`.report.rows_for`).
 Session ``k`` of source ``s`` takes its seed from ``SeedSequence(seed, spawn_key=(s, k))``,
 so the numbers are identical serially and on any Dask cluster.  Each session runs the
 emulator into a temporary directory, correlates the recordings and compares with the truth.
+
+Size: over 400 lines with its numpydoc, under 300 of code: the sources, the session and the
+statistics the report reads, in one place.
 """
 
 from __future__ import annotations
@@ -42,11 +56,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2
 
-from rings_payload.budget.recompute import wide_tones
+from rings_payload.budget.propagation import PROPAGATION_TERMS, angle_terms_s, session_world
+from rings_payload.budget.recompute import tone_phase_crlb_rad, wide_tones
 from rings_payload.constants import C_M_PER_S
 from rings_payload.scenario import Scenario, from_dict
 
-SOURCES = ("snr", "snr_wide", "clock", "timing", "od", "od_10m", "od_100m", "all")
+#: the sources; new ones go last, so the others keep their seeds (:func:`session_seed`)
+SOURCES = ("snr", "snr_wide", "clock", "timing", "od", "od_10m", "od_100m", "all",
+           "noiseless", *PROPAGATION_TERMS)
 
 
 def source_scenario(base: Scenario, source: str) -> Scenario:
@@ -67,7 +84,11 @@ def source_scenario(base: Scenario, source: str) -> Scenario:
         and OD errors and the ideal clock preset; for ``clock`` and ``timing`` zero OD
         errors and no thermal noise (``timing`` also the ideal preset); for the OD sources
         zero clock terms, the ideal preset, no thermal noise and the OD error of the
-        scenario, 10 m or 100 m on both stations.
+        scenario, 10 m or 100 m on both stations; for ``noiseless`` and the propagation
+        sources no noise, perfect clocks and orbits, exact 1PPS comparisons
+        (``gnss_sigma_s = 0``), and ``[propagation]`` off but for the
+        source's own keys (at the scenario's values).  Every source but ``all`` runs with
+        ``[propagation]`` off unless it is its own.
 
     Raises
     ------
@@ -78,8 +99,19 @@ def source_scenario(base: Scenario, source: str) -> Scenario:
         raise ValueError(f"source {source!r}; accepted: {', '.join(SOURCES)}")
     if source == "all":
         return base
+    from rings_payload.emulator.model import PROPAGATION_OFF
+
+    world = _world_of(base, source)
     # the navigation prior is not one of the paper's terms: exact in the one-source runs
-    base = base.replace(target={"prior_direction_error_rad": 0.0, "prior_range_error_m": 0.0})
+    base = base.replace(target={"prior_direction_error_rad": 0.0, "prior_range_error_m": 0.0},
+                        propagation=PROPAGATION_OFF)
+    if world is not None:
+        st = [dict(vars(s), clock_offset_s=0.0, clock_rate=0.0, clock_drift_per_s=0.0,
+                   od_error_m=0.0) for s in base.stations]
+        # exact 1PPS comparisons: the GEO clocks' proper time (relativity) is fitted out
+        # without the timing row's noise
+        return base.replace(stations=st, clock={"preset": "ideal", "gnss_sigma_s": 0.0},
+                            noise={"thermal": False}, propagation=world)
     quiet_clock = [dict(vars(s), clock_offset_s=0.0, clock_rate=0.0, clock_drift_per_s=0.0,
                         od_error_m=0.0) for s in base.stations]
     no_od = [dict(vars(s), od_error_m=0.0) for s in base.stations]
@@ -97,6 +129,25 @@ def source_scenario(base: Scenario, source: str) -> Scenario:
     st = [dict(vars(s), clock_offset_s=0.0, clock_rate=0.0, clock_drift_per_s=0.0,
                od_error_m=s.od_error_m if od is None else od) for s in base.stations]
     return base.replace(stations=st, clock={"preset": "ideal"}, **off)
+
+
+#: the noiseless sources: biases, whose sessions differ only in the chain's floor
+BIAS_SOURCES = ("noiseless", *PROPAGATION_TERMS)
+#: at most this many sessions of each (their mean is read, not their spread)
+BIAS_SESSIONS = 8
+
+
+def _world_of(base: Scenario, source: str) -> dict | None:
+    """The ``[propagation]`` of a noiseless source (None for the others): the vacuum for
+    ``noiseless``, else only the source's own keys at the scenario's values."""
+    from rings_payload.emulator.model import PROPAGATION_OFF
+
+    p = base.propagation
+    keys = {"noiseless": (), "relativity": ("relativity",), "plasma": ("solar_plasma_scale",),
+            "ionosphere": ("ionosphere_vtec_tecu", "plasmasphere_scale")}.get(source)
+    if keys is None:
+        return None
+    return {**PROPAGATION_OFF, **{k: getattr(p, k) for k in keys}}
 
 
 def session_seed(seed: int, source_index: int, k: int) -> int:
@@ -139,14 +190,15 @@ def tasks(base: Scenario, n: int, seed: int, sources=SOURCES) -> list[dict]:
     -------
     list of dict
         ``{"source", "k", "scenario" (the one-source scenario as a dict), "seed"}`` per
-        session, grouped by source; the seed depends on the source's index in
+        session (``min(n,`` :data:`BIAS_SESSIONS` ``)`` for the :data:`BIAS_SOURCES`),
+        grouped by source; the seed depends on the source's index in
         :data:`SOURCES`, so a subset of sources gets the same seeds.
     """
     out = []
     for s in sources:
         d = source_scenario(base, s).to_dict()
         i = SOURCES.index(s)
-        for k in range(n):
+        for k in range(min(n, BIAS_SESSIONS) if s in BIAS_SOURCES else n):
             out.append({"source": s, "k": k, "scenario": d,
                         "seed": session_seed(seed, i, k)})
     return out
@@ -168,7 +220,9 @@ def run_one(task: dict) -> dict:
         differential phase) and ``phase_crlb_rad``, ``delay_sigma_s``, ``snr_db`` (the
         first tone's SNR per sample as the correlator estimates it, mean of the two
         stations' dB), ``clock_sigma_s``, ``baseline_m`` and ``theta_rad`` (true), and
-        ``od_linear_delay_s`` (:func:`od_linear_delay_s`: the OD term its draws predict).
+        ``od_linear_delay_s`` (:func:`od_linear_delay_s`: the OD term its draws predict);
+        in a session with any of ``[propagation]`` on, ``predicted_<term>_s`` for each of
+        :data:`~rings_payload.budget.propagation.PROPAGATION_TERMS` (:func:`world_terms_s`).
     """
     from rings_payload.correlator.pipeline import correlate
     from rings_payload.emulator.session import generate
@@ -181,7 +235,9 @@ def run_one(task: dict) -> dict:
         run = generate(scn, tmp)
         s = correlate([run["collection"]]).summary(Truth.load(run["truth"]))
     od_linear = od_linear_delay_s(run["model"], float(s["t1_s"]))
-    return {
+    world = {f"predicted_{k}_s": v
+             for k, v in world_terms_s(run["model"], float(s["t1_s"])).items()}
+    return {**world,
         "source": task["source"], "k": task["k"], "seed": task["seed"],
         "delay_error_s": float(s["delay_error_s"]),
         "theta_error_rad": float(s["theta_error_rad"]),
@@ -193,6 +249,35 @@ def run_one(task: dict) -> dict:
         "baseline_m": float(s["baseline_m"]), "theta_rad": float(s["theta_true_rad"]),
         "od_linear_delay_s": od_linear,
     }
+
+
+def world_terms_s(model, t1_s: float) -> dict:
+    """The propagation terms one session's truth predicts (empty in the vacuum world).
+
+    Parameters
+    ----------
+    model : SessionModel
+        The session's model.
+    t1_s : float
+        Station 1's reception time of the wavefront the angle is estimated at (s).
+
+    Returns
+    -------
+    dict
+        ``{term: s}``: :func:`~rings_payload.budget.propagation.angle_terms_s` of the
+        session's :func:`~rings_payload.budget.propagation.session_world` at ``t1_s``, the
+        tones weighted by their phase CRLBs; ``{}`` with ``[propagation]`` all off.
+    """
+    from rings_payload.emulator.model import link_ranges_m
+
+    scn = model.scenario
+    if model.delay_true is model.newtonian and model.media is None:
+        return {}
+    fs = scn.receiver.channel_rate_hz
+    ranges = link_ranges_m(scn, model.target_true)
+    sig = [tone_phase_crlb_rad(scn.link, t.freq_hz, t.power_fraction, scn.duration_s * fs,
+                               ranges, fs) for t in scn.tones]
+    return angle_terms_s(session_world(model, t1_s), [t.freq_hz for t in scn.tones], sig)
 
 
 def od_linear_delay_s(model, t1_s: float) -> float:
@@ -260,6 +345,14 @@ class Spread:
     n: int
     mean: float
 
+    def mean_ci95(self) -> list[float]:
+        """The 95 % interval of the mean: ``mean -/+ t_{0.975, n-1} std / sqrt(n)`` (the
+        propagation sources are biases; their sessions differ only in the floor)."""
+        from scipy.stats import t
+
+        h = float(t.ppf(0.975, self.n - 1)) * self.std / math.sqrt(self.n)
+        return [self.mean - h, self.mean + h]
+
     @classmethod
     def of(cls, x) -> Spread:
         """The spread of the values ``x``; all NaN (with ``n``) for fewer than two."""
@@ -313,6 +406,9 @@ def summarise(results: list[dict]) -> dict:
             "baseline_m": float(np.mean([x["baseline_m"] for x in r])),
             "theta_rad": float(np.mean([x["theta_rad"] for x in r])),
         }
+        for k in PROPAGATION_TERMS:
+            if all(f"predicted_{k}_s" in x for x in r):
+                out[s][f"predicted_{k}"] = Spread.of([x[f"predicted_{k}_s"] for x in r])
         if all("od_linear_delay_s" in x for x in r):
             lin = [x["od_linear_delay_s"] for x in r]
             out[s]["od_linear"] = Spread.of(lin)

@@ -34,6 +34,7 @@ import math
 
 import numpy as np
 
+from rings_payload.budget import propagation
 from rings_payload.budget.figures import (
     DOPPLER,
     STATED,
@@ -356,14 +357,15 @@ def od_angle_rad(od_m: float, baseline_m: float, theta_rad: float) -> float:
     return abs(1.0 / math.tan(theta_rad)) * od_m * math.sqrt(2.0 / 3.0) / baseline_m
 
 
-#: Table 2's terms the emulator does not model, as printed for the satellite column (s)
+#: Table 2's terms the project does not model, as printed for the satellite column (s): the
+#: instrument's dispersive phase and the Earth orientation (the GEO orbits are inertial)
 UNMODELLED_S = {key: g * 1e-9 for key, name in (("dispersive", "Dispersive Phase"),
-                                                ("eop", "Earth Orientation"),
-                                                ("plasma", "Solar Plasma Effects"))
+                                                ("eop", "Earth Orientation"))
                 for n, _, g in TABLE2_NS if n == name}
 
-#: the angle model's terms (delay-equivalent), the modelled ones first
-TERMS = ("snr", "clock", "od", *UNMODELLED_S)
+#: the angle model's terms (delay-equivalent): random, then the propagation biases
+#: (:mod:`.propagation`), then the printed ones
+TERMS = ("snr", "clock", "od", *propagation.PROPAGATION_TERMS, *UNMODELLED_S)
 
 
 def tone_phase_crlb_rad(link, freq_hz: float, power_fraction: float, n_samples: float,
@@ -425,35 +427,43 @@ def snr_delay_s(link, freqs_hz, power_fractions, n_samples: float, ranges_m,
 
 
 def angle_terms_s(scn: Scenario, geom: tuple[float, float],
-                  ranges_m: list[float] | None = None) -> dict:
+                  ranges_m: list[float] | None = None, world: dict | None = None) -> dict:
     """The delay-equivalent terms of the angle error (:data:`TERMS`) for a scenario.
 
     Parameters
     ----------
     scn : Scenario
-        The design: tone plan, link, duration, clock preset and GNSS class, OD error.
+        The design: tone plan, link, duration, clock preset and GNSS class, OD error,
+        ``[propagation]``.
     geom : tuple of float
         ``(baseline_m, theta_rad)`` (:func:`geometry`).
     ranges_m : list of float, optional
         The stations' link ranges (None: computed).
+    world : dict, optional
+        :func:`.propagation.session_world` of the session (None:
+        :func:`.propagation.world_at_centre`, one more session build).
 
     Returns
     -------
     dict
         ``snr`` (:func:`snr_delay_s`), ``clock`` (:func:`clock_residual_s`), ``od``
-        (:func:`od_equivalent_delay_s` of station 1's ``od_error_m``) and the unmodelled
-        :data:`UNMODELLED_S` as printed, in seconds.
+        (:func:`od_equivalent_delay_s` of station 1's ``od_error_m``), the propagation
+        biases (:func:`.propagation.angle_terms_s`, signed, each tone weighted by its
+        :func:`tone_phase_crlb_rad`) and the unmodelled :data:`UNMODELLED_S` as printed,
+        in seconds.
     """
     from rings_payload.emulator.model import link_ranges_m
 
     ranges_m = link_ranges_m(scn) if ranges_m is None else ranges_m
+    world = propagation.world_at_centre(scn) if world is None else world
     fs = scn.receiver.channel_rate_hz
-    out = {"snr": snr_delay_s(scn.link, [t.freq_hz for t in scn.tones],
-                              [t.power_fraction for t in scn.tones], scn.duration_s * fs,
-                              ranges_m, fs),
+    freqs = [t.freq_hz for t in scn.tones]
+    sig = [tone_phase_crlb_rad(scn.link, t.freq_hz, t.power_fraction, scn.duration_s * fs,
+                               ranges_m, fs) for t in scn.tones]
+    out = {"snr": plan_delay_sigma_s(freqs, sig),
            "clock": clock_residual_s(scn),
            "od": od_equivalent_delay_s(scn.stations[0].od_error_m, geom[1])}
-    return {**out, **UNMODELLED_S}
+    return {**out, **propagation.angle_terms_s(world, freqs, sig), **UNMODELLED_S}
 
 
 def angle_from_terms_rad(terms_s: dict, baseline_m: float, theta_rad: float) -> float:
@@ -475,6 +485,18 @@ def angle_from_terms_rad(terms_s: dict, baseline_m: float, theta_rad: float) -> 
     return C_M_PER_S * rss / (baseline_m * math.sin(theta_rad))
 
 
+#: what each propagation row is (:mod:`.propagation`)
+PROPAGATION_NOTES = {
+    "relativity": "the truth's barycentric light time minus the ground's consensus model "
+                  "at the session centre",
+    "plasma": "the solar wind's differential slant TEC through the tone plan's group delay "
+              "(Leblanc 1998 density, the truth's model), uncorrected on the ground; the "
+              "paper's 0.006 ns is a quasar-differenced ground value",
+    "ionosphere": "the ionosphere's and plasmasphere's differential slant TEC on the GEO "
+                  "rays (Chapman layer, Sheeley 2001), uncorrected on the ground",
+}
+
+
 def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     """Every recomputable figure: ``{key: (value, note)}``.
 
@@ -489,8 +511,7 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     -------
     dict
         ``{key: (value, note)}`` for keys of :data:`.figures.FIGURES`; ``value`` None where
-        the term is not modelled (dispersive, Earth orientation, plasma, the terrestrial
-        angle).
+        the term is not modelled (dispersive, Earth orientation, the terrestrial angle).
 
     Notes
     -----
@@ -499,8 +520,9 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     300 s; ``snr.as_time`` is the paper's printed 0.0054 rad at 32 GHz; the Doppler rows use
     the paper's own ``V = 3075`` m/s, ``T = 300`` s, ``c = 3e8`` m/s and ``df = 100`` kHz,
     typed in here (as in :mod:`rings_payload.studies.paper`) rather than taken from
-    :mod:`.figures`; the RSS keeps the dispersive, Earth-orientation and plasma terms as
-    printed.
+    :mod:`.figures`; the RSS keeps the dispersive and Earth-orientation terms as printed
+    and takes relativity, plasma and ionosphere from the truth's world
+    (:mod:`.propagation`).
     """
     F = by_key()
     b_m, th = geom or geometry(scn)
@@ -604,8 +626,9 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     rss = math.sqrt(sum(t * t for t in terms.values()))
     out["table.rss"] = (rss, f"SNR, clock and OD as modelled here (OD "
                              f"{terms['od'] * 1e9:.3f} ns from the geometry, not the "
-                             f"{od / C_M_PER_S * 1e9:.3f} ns of dB/c), dispersive, Earth "
-                             "orientation and plasma as printed")
+                             f"{od / C_M_PER_S * 1e9:.3f} ns of dB/c), relativity, plasma and "
+                             "ionosphere from the truth's world, dispersive and Earth "
+                             "orientation as printed")
     paper_rss = math.sqrt(sum(g * g for _, _, g in TABLE2_NS if g is not None)) * 1e-9
     b_implied = TABLE2_RSS_NS[1] * 1e-9 * C_M_PER_S / (TABLE2_ANGLE_NRAD[1] * 1e-9)
     out["table.angle"] = (angle_from_terms_rad(terms, b_m, th),
@@ -618,9 +641,12 @@ def recompute(scn: Scenario, geom: tuple[float, float] | None = None) -> dict:
     b_ground = ground * C_M_PER_S / (TABLE2_ANGLE_NRAD[0] * 1e-9)
     out["table.angle_ground"] = (None, f"no terrestrial baseline is stated; 2.39 nrad implies "
                                        f"B sin theta = {b_ground / 1e3:,.0f} km")
-    for k in ("table.dispersive", "table.eop", "table.plasma"):
-        out[k] = (None, "not modelled by the emulator (no plasma, no Earth orientation "
-                        "error: the GEO orbits are given in an inertial frame)")
+    out["table.dispersive"] = (None, "not modelled: the instrument's dispersive phase "
+                                     "(the paper's ground-station term)")
+    out["table.eop"] = (None, "not modelled: the GEO orbits are given in an inertial frame, "
+                              "so no Earth-orientation error enters")
+    for key, what in PROPAGATION_NOTES.items():
+        out[f"table.{key}"] = (terms[key], what + "; signed: the angle error as a delay")
     # Doppler (Table 3): 2 V sin theta and 4 pi df V sin theta T / c, paper's V, T, c
     v, t_s, c_p, d_f = 3075.0, 300.0, 3e8, 1e5
     for th_deg, _, dphi_p, _ in DOPPLER:

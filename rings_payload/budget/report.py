@@ -6,6 +6,9 @@ inputs (:mod:`.recompute`), *measured* through the whole chain one source at a t
 statistics give an analytic value.  ``flag`` is ``DIFFERS`` where paper and recomputed
 differ by more than 5 % (power ratio for dB rows); ``check`` says whether the prediction
 lies inside the measured 95 % interval.
+
+Size: over 400 lines with its numpydoc, under 300 of code: the rows, their predictions and
+checks, and the five output formats of one table.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numpy as np
 from rings_payload import __version__
 from rings_payload.budget import montecarlo as mc
 from rings_payload.budget.figures import FIGURES, Figure
+from rings_payload.budget.propagation import PROPAGATION_TERMS
 from rings_payload.budget.recompute import (
     angle_from_terms_rad,
     geometry,
@@ -43,6 +47,8 @@ EXTRA = (
            "(not in the paper)"),
     Figure("budget.rss_of_parts", "RSS of the measured parts (SNR, clock, OD)", "s", None,
            "(measured)"),
+    Figure("budget.noiseless_floor", "the chain's floor: no noise, vacuum (mean angle error "
+           "as a delay)", "s", None, "(measured)"),
 )
 
 # key -> (source, statistic): what the measured column of a row is
@@ -59,7 +65,18 @@ MEASURED = {
     "od.ordinary_100m": ("od_100m", "theta_as_delay"),
     "table.rss": ("all", "theta_as_delay"),
     "table.angle": ("all", "theta"),
+    "budget.noiseless_floor": ("noiseless", "theta_as_delay_mean"),
+    "table.relativity": ("relativity", "theta_as_delay_mean"),
+    "table.plasma": ("plasma", "theta_as_delay_mean"),
+    "table.ionosphere": ("ionosphere", "theta_as_delay_mean"),
 }
+
+
+#: a bias row is consistent when its prediction lies in the mean's 95 % interval widened by
+#: this fraction of the prediction: the noiseless sessions' interval is the chain's floor
+#: (~1e-16 s for the fast receiver), below the truth's own precision (tone delays are
+#: polynomial fits of the media's spline; the S-band x10 plasma case agrees to 1.6e-4)
+BIAS_REL_TOL = 1e-3
 
 
 def _differs(unit: str, paper, rec) -> bool:
@@ -68,7 +85,7 @@ def _differs(unit: str, paper, rec) -> bool:
         return False
     if unit in ("dB", "dBW"):
         return abs(10 ** ((paper - rec) / 10) - 1) > 0.05
-    return rec == 0 or abs(paper / rec - 1) > 0.05
+    return rec == 0 or abs(abs(paper / rec) - 1) > 0.05  # the biases are signed
 
 
 def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -> list[dict]:
@@ -122,6 +139,9 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
             row["sessions"] = s["n"]
             if src[1] == "snr_db":
                 row["measured"] = s["snr_db"]
+            elif src[1].endswith("_mean"):  # a bias: the mean and its interval
+                sp = s[src[1].removesuffix("_mean")]
+                row["measured"], row["measured_ci95"] = sp.mean, sp.mean_ci95()
             else:
                 sp = s[src[1]]
                 row["measured"], row["measured_ci95"] = sp.std, [sp.lo, sp.hi]
@@ -136,6 +156,15 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
     for m in (10, 100):
         by[f"od.ordinary_{m}m"]["predicted"] = od_equivalent_delay_s(float(m), th)
     _od_predicted_for_the_draws(by, summary)
+    by["budget.noiseless_floor"]["predicted"] = 0.0
+    for k in PROPAGATION_TERMS:
+        r = by[f"table.{k}"]
+        r["predicted"] = r["recomputed"]
+        pred = (summary or {}).get(k, {}).get(f"predicted_{k}")
+        if pred is not None:
+            r["predicted"] = pred.mean
+            r["note"] += (f"; predicted: the {pred.n} sessions' own truth at their epoch; "
+                          "measured: their mean angle error, noiseless")
     # the all-on rows: the modelled terms only (the emulator has no dispersive, Earth
     # orientation or plasma error), the OD term the draws' where the sessions carry it
     od_all = summary.get("all", {}).get("od_linear") if summary else None
@@ -155,7 +184,10 @@ def rows_for(scn: Scenario, summary: dict | None, doppler: list | None = None) -
     for r in rows:
         if r["predicted"] is not None and r["measured_ci95"] is not None:
             lo, hi = r["measured_ci95"]
-            r["check"] = "consistent" if lo <= r["predicted"] <= hi else "outside 95 %"
+            bias = MEASURED.get(r["key"], ("", ""))[1].endswith("_mean")
+            slack = BIAS_REL_TOL * abs(r["predicted"]) if bias else 0.0
+            ok = lo - slack <= r["predicted"] <= hi + slack
+            r["check"] = "consistent" if ok else "outside 95 %"
     for d in doppler or []:
         r = by[f"doppler.dphi_{d['theta_deg']}"]
         r["measured"], r["sessions"] = d.get("dphi_measured_rad"), 1

@@ -26,7 +26,10 @@ def test_dropping_shapiro_biases_theta_not_delay(tmp_path):
     angle error < 0.01 of the angle sigma at the 1.39 ns delay sigma; without its Shapiro term
     the delay is the same (to 0.1 ps: the a priori only refers the phases) and theta moves by
     -|d theta/d delay| x 4.41 ns."""
-    scn = noise_off().replace(propagation=PROPAGATION_WORLD)
+    # relativity gives the GEO clocks their proper time and 1PPS comparisons: exact ones,
+    # latched with 32 fraction bits, so the clock fit adds nothing (16 bits add ~1 ps)
+    scn = noise_off(timestamp_frac_bits=32).replace(
+        propagation=PROPAGATION_WORLD, clock={"preset": "ideal", "gnss": "ideal"})
     generate(scn, tmp_path)
     coll = sorted(str(p) for p in tmp_path.glob("*.sigmf-collection"))
     tr = Truth.load(tmp_path / "truth.h5")

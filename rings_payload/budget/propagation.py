@@ -1,0 +1,168 @@
+"""The budget's propagation terms: relativity, the solar plasma and the Earth's ionosphere and
+plasmasphere, each as the angle error it causes, from the truth's own world
+(:mod:`rings_payload.emulator.lighttime_truth`, :mod:`rings_payload.emulator.media`).
+
+These are biases of a session, not noise: the same geometry gives the same error.  Each is
+written as the delay equivalent of the angle error, ``B sin(theta) dtheta / c``, *signed*
+(the budget's random terms are sigmas).  The ground inverts the measured delay ``tau_m`` for
+theta on its own model ``G``: ``G(theta_hat) = tau_m``, and ``dG / dtheta = -B sin(theta) /
+c``, so a delay the ground does not model, ``d = tau_m - G(theta)``, gives
+``B sin(theta) dtheta / c = -d``.
+
+* **relativity**: ``d`` is the truth's ``t1 - t2`` (barycentric light time) minus the ground's
+  consensus model's on the true orbits and target
+  (:func:`rings_payload.emulator.truth.ground_model_delay_s`); 0 in a Newtonian world, where
+  the ground's model is the truth's.
+* **plasma, ionosphere**: each tone's phase is delayed by ``-K dTEC / (c f^2)``, with
+  ``dTEC`` station 1's slant column at ``t1`` minus station 2's at ``t2``; the group delay the
+  plan measures is the weighted slope of those phases against frequency
+  (:func:`plan_group_delay_s`): ``K dTEC / (c f_a f_b)`` for two tones.  The
+  ground does not correct it (``rings correlate --dispersive`` can, where the plan allows).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from rings_payload.constants import C_M_PER_S, K_PLASMA_M3_PER_S2
+
+#: the propagation terms (delay equivalent of the angle error, signed), in table order
+PROPAGATION_TERMS = ("relativity", "plasma", "ionosphere")
+
+
+def session_world(model, t1_s: float) -> dict:
+    """What the truth's world puts into the wavefront station 1 receives at ``t1_s``.
+
+    Parameters
+    ----------
+    model : SessionModel
+        :func:`rings_payload.emulator.model.build` output.
+    t1_s : float
+        Station 1's reception time (s from the epoch).
+
+    Returns
+    -------
+    dict
+        ``residual_s``: the truth's ``t1 - t2`` minus the ground's consensus model's on the
+        true orbits (0 without relativity); ``plasma_dtec_m2`` and ``earth_dtec_m2``: the
+        solar-wind and the ionosphere-plus-plasmasphere slant columns, station 1 at ``t1``
+        minus station 2 at ``t2 = t1 - (t1 - t2)`` (m^-2; 0 where the medium is off).
+    """
+    from rings_payload.emulator.truth import ground_model_delay_s
+
+    out = {"residual_s": 0.0, "plasma_dtec_m2": 0.0, "earth_dtec_m2": 0.0}
+    tau = float(model.true_pair_delay_s(t1_s)[0])
+    if model.delay_true is not model.newtonian:
+        out["residual_s"] = tau - float(ground_model_delay_s(model, np.array([t1_s]))[0])
+    media = model.media
+    if media is not None:
+        for key, cols in (("plasma_dtec_m2", media.plasma_m2), ("earth_dtec_m2", media.earth_m2)):
+            out[key] = float(CubicSpline(media.t_s, cols[0])(t1_s)
+                             - CubicSpline(media.t_s, cols[1])(t1_s - tau))
+    return out
+
+
+def plan_group_delay_s(freqs_hz, phase_sigmas_rad, phase_delays_s) -> float:
+    """The group delay a tone plan measures when each tone's phase is delayed by its own
+    ``phase_delays_s[k]``: the weighted slope that
+    :func:`.recompute.plan_delay_sigma_s` is the sigma of.
+
+    Parameters
+    ----------
+    freqs_hz : sequence of float
+        The tones' sky frequencies.
+    phase_sigmas_rad : sequence of float
+        Each tone's differential phase sigma (the weights ``w_k = sigma_k^-2``).
+    phase_delays_s : sequence of float
+        Each tone's phase delay ``p_k`` (its phase moves by ``-2 pi f_k p_k``).
+
+    Returns
+    -------
+    float
+        ``sum_k w_k (f_k - fbar) f_k p_k / sum_k w_k (f_k - fbar)^2`` (s): ``p`` for a
+        common delay, ``(f_b p_b - f_a p_a) / (f_b - f_a)`` for two tones.
+
+    Examples
+    --------
+    >>> bool(abs(plan_group_delay_s([8e9, 8.1e9, 8.4e9], [1, 2, 1], [3e-9] * 3) / 3e-9 - 1)
+    ...      < 1e-12)
+    True
+    """
+    f = np.asarray(freqs_hz, dtype=float)
+    w = 1.0 / np.square(np.asarray(phase_sigmas_rad, dtype=float))
+    fbar = float(np.sum(w * f) / np.sum(w))
+    u = f * np.asarray(phase_delays_s, dtype=float)
+    return float(np.sum(w * (f - fbar) * u) / np.sum(w * (f - fbar) ** 2))
+
+
+def dispersive_delay_s(freqs_hz, phase_sigmas_rad, dtec_m2: float) -> float:
+    """The group delay a tone plan measures from a differential slant TEC ``dtec_m2``.
+
+    Parameters
+    ----------
+    freqs_hz, phase_sigmas_rad : sequence of float
+        The tone plan and each tone's differential phase sigma (the fit's weights).
+    dtec_m2 : float
+        Station 1's slant TEC minus station 2's (m^-2).
+
+    Returns
+    -------
+    float
+        :func:`plan_group_delay_s` of the phase delays ``-K dtec / (c f_k^2)``
+        (s): ``K dtec / (c f_a f_b)`` for two tones.
+    """
+    f = np.asarray(freqs_hz, dtype=float)
+    return plan_group_delay_s(f, phase_sigmas_rad,
+                              -K_PLASMA_M3_PER_S2 * dtec_m2 / (C_M_PER_S * f * f))
+
+
+def angle_terms_s(world: dict, freqs_hz, phase_sigmas_rad) -> dict:
+    """The propagation terms (:data:`PROPAGATION_TERMS`) as the delay equivalent of the
+    angle error, signed (module notes).
+
+    Parameters
+    ----------
+    world : dict
+        :func:`session_world` output.
+    freqs_hz, phase_sigmas_rad : sequence of float
+        The tone plan and its phase sigmas.
+
+    Returns
+    -------
+    dict
+        ``relativity = -residual_s``, ``plasma`` and ``ionosphere`` ``= -``
+        :func:`dispersive_delay_s` of the solar-wind and the Earth's ``dTEC`` (s).
+    """
+    return {"relativity": -world["residual_s"],
+            "plasma": -dispersive_delay_s(freqs_hz, phase_sigmas_rad, world["plasma_dtec_m2"]),
+            "ionosphere": -dispersive_delay_s(freqs_hz, phase_sigmas_rad,
+                                              world["earth_dtec_m2"])}
+
+
+def world_at_centre(scn) -> dict:
+    """:func:`session_world` of the scenario's own session at ``t1 = duration_s / 2``.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario, ``[propagation]`` as it is (every term 0 where it is off).
+
+    Returns
+    -------
+    dict
+        :func:`session_world` output (one :func:`~rings_payload.emulator.model.build`:
+        ~2 s with relativity on).
+    """
+    from rings_payload.emulator.model import build
+
+    if not _world_on(scn):
+        return {"residual_s": 0.0, "plasma_dtec_m2": 0.0, "earth_dtec_m2": 0.0}
+    return session_world(build(scn), 0.5 * scn.duration_s)
+
+
+def _world_on(scn) -> bool:
+    """Whether any of ``[propagation]`` is on."""
+    p = scn.propagation
+    return bool(p.relativity or p.solar_plasma_scale > 0 or p.ionosphere_vtec_tecu > 0
+                or p.plasmasphere_scale > 0)
