@@ -5,8 +5,8 @@ Monte Carlo through the whole chain at a few of its points (docs/trade.md).
 The model is the budget's (:func:`rings_payload.budget.recompute.angle_terms_s`), paper
 Sec. 4.6 with the project's terms, each computed by the project's own code::
 
-    dtheta = c sqrt(tau_snr^2 + tau_clock^2 + tau_od^2 + tau_disp^2 + tau_eop^2
-                    + tau_plasma^2) / (B sin theta)
+    dtheta = c sqrt(tau_snr^2 + tau_clock^2 + tau_od^2 + tau_rel^2 + tau_plasma^2
+                    + tau_iono^2 + tau_disp^2 + tau_eop^2) / (B sin theta)
 
 * ``tau_snr``: the GLS group-delay sigma of the tone plan
   (:func:`~rings_payload.budget.recompute.snr_delay_s`), each tone's differential phase at
@@ -17,7 +17,11 @@ Sec. 4.6 with the project's terms, each computed by the project's own code::
   the PSD integral of :mod:`rings_payload.clocks.gnss`) at the best correction interval;
 * ``tau_od``: :func:`~rings_payload.budget.recompute.od_equivalent_delay_s` of the OD error
   at the geometry's theta;
-* the dispersive, Earth-orientation and plasma terms as the paper prints them (not modelled;
+* ``tau_rel``, ``tau_plasma``, ``tau_iono``: the propagation biases of the scenario's world
+  (:mod:`rings_payload.budget.propagation`: what the ground's consensus model leaves of the
+  relativistic light time; the solar wind's and the Earth's differential TEC through the
+  design's tone plan), 0 where ``[propagation]`` is off;
+* the dispersive and Earth-orientation terms as the paper prints them (not modelled;
   :data:`~rings_payload.budget.recompute.UNMODELLED_S`);
 * ``B`` and ``theta`` from the scenario's true geometry at the centre of a session of the
   design's duration (:func:`~rings_payload.budget.recompute.geometry`).
@@ -56,6 +60,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from rings_payload.budget import montecarlo as mc
+from rings_payload.budget import propagation
 from rings_payload.budget.recompute import (
     TERMS,
     UNMODELLED_S,
@@ -145,6 +150,10 @@ class TradeModel:
         The scenario's own design.
     ranges_m : list of float
         The stations' link ranges (:func:`rings_payload.emulator.model.link_ranges_m`).
+    world : dict
+        :func:`rings_payload.budget.propagation.world_at_centre` of the scenario: the
+        relativity residual and the media's differential TEC, which every design shares
+        (the plasma terms follow each design's tone plan).
     """
 
     def __init__(self, scn: Scenario):
@@ -152,6 +161,7 @@ class TradeModel:
 
         self.scn = scn
         self.ranges_m = link_ranges_m(scn)
+        self.world = propagation.world_at_centre(scn)
         f = [t.freq_hz for t in scn.tones]
         self._f0 = f[0]
         self._offsets = [x - f[0] for x in f]
@@ -229,11 +239,13 @@ class TradeModel:
     def terms_s(self, d: Design) -> dict:
         """The delay-equivalent terms of :data:`~rings_payload.budget.recompute.TERMS` (s):
         the SNR term :func:`~rings_payload.budget.recompute.plan_delay_sigma_s` of
-        :meth:`tone_plan` (what ``snr_delay_s`` gives for it)."""
+        :meth:`tone_plan` (what ``snr_delay_s`` gives for it), the propagation biases of
+        :attr:`world` through that plan."""
         _, freqs, sig = self.tone_plan(d)
         return {"snr": plan_delay_sigma_s(freqs, sig),
                 "clock": self.clock_s(d.clock, d.gnss, d.duration_s),
-                "od": od_equivalent_delay_s(d.od_error_m, self.theta_rad(d)), **UNMODELLED_S}
+                "od": od_equivalent_delay_s(d.od_error_m, self.theta_rad(d)),
+                **propagation.angle_terms_s(self.world, freqs, sig), **UNMODELLED_S}
 
     def theta_rad(self, d: Design) -> float:
         """The design's theta, or the geometry's at its session centre."""

@@ -20,8 +20,9 @@ from rings_payload.util import jsontext
 OUTPUTS = ("trade.json", "trade.h5", "trade.md", "trade_contour.png", "trade_terms.png")
 #: the term names as the figures and tables print them
 LABELS = {"snr": "SNR (tone plan)", "clock": "clock after GNSS", "od": "orbit determination",
-          "dispersive": "dispersive (printed)", "eop": "Earth orientation (printed)",
-          "plasma": "solar plasma (printed)"}
+          "relativity": "relativity (truth - consensus)", "plasma": "solar plasma",
+          "ionosphere": "ionosphere + plasmasphere",
+          "dispersive": "dispersive (printed)", "eop": "Earth orientation (printed)"}
 
 
 def run(scn: Scenario, targets_nrad, mc_points: int = 4, mc_sessions: int = 40, seed: int = 0,
@@ -145,7 +146,8 @@ def markdown(res: dict) -> str:
         lines.append(f"- {t:g} nrad: " + (", ".join(bad) if bad else "all reach it"))
     if res["mc_checks"]:
         lines += ["", "Monte Carlo through the whole chain (fast receiver; the modelled terms "
-                  "only: the emulator has no dispersive, Earth-orientation or plasma error):",
+                  "only: the emulator has no dispersive or Earth-orientation error, and the "
+                  "propagation terms are biases, not spread):",
                   "", "| point | analytic | measured | 95 % | inside | sessions |",
                   "|---|---|---|---|---|---|"]
         for m in res["mc_checks"]:
