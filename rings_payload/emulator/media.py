@@ -92,23 +92,24 @@ def solar_wind_tec_m2(sun_m: np.ndarray, a_m: np.ndarray, b_m: np.ndarray) -> fl
                for c, n in LEBLANC_TERMS)
 
 
-def chapman_density_m3(h_m, vtec_m2: float, hmax_m: float, scale_m: float):
-    """The Chapman layer's electron density (m^-3) at heights ``h_m`` (module notes)."""
-    z = (np.asarray(h_m, dtype=float) - hmax_m) / scale_m
+def chapman_density_m3(h_m: float, vtec_m2: float, hmax_m: float, scale_m: float) -> float:
+    """The Chapman layer's electron density (m^-3) at height ``h_m`` (module notes; scalar
+    arithmetic: the ray integral calls it some 10^3 times per ray)."""
+    z = (h_m - hmax_m) / scale_m
     nmax = vtec_m2 / (scale_m * math.sqrt(2 * math.pi * math.e))
-    return nmax * np.exp(0.5 * (1.0 - z - np.exp(-z)))
+    return nmax * math.exp(0.5 * (1.0 - z - math.exp(-z)))
 
 
-def plasmasphere_density_m3(r_m, z_m, plasmapause_l: float):
+def plasmasphere_density_m3(r_m: float, z_m: float, plasmapause_l: float) -> float:
     """Sheeley et al. (2001) density (m^-3) at geocentric distance ``r_m``, height above the
-    equator ``z_m`` (module notes; zero below ``L = 2`` and beyond 10 R_E)."""
-    r = np.asarray(r_m, dtype=float)
-    cos2 = 1.0 - (np.asarray(z_m, dtype=float) / r) ** 2
-    big_l = r / (R_EARTH_EQ_M * np.maximum(cos2, 1e-12))
-    inside = 1390.0 * (3.0 / big_l) ** 4.83
-    trough = 124.0 * (3.0 / big_l) ** 4.0
-    n = np.where(big_l < plasmapause_l, inside, trough) * CM3
-    return np.where((big_l >= 2.0) & (r <= 10 * R_EARTH_EQ_M), n, 0.0)
+    equator ``z_m`` (module notes; zero below ``L = 2`` and beyond 10 R_E; scalar)."""
+    cos2 = 1.0 - (z_m / r_m) ** 2
+    big_l = r_m / (R_EARTH_EQ_M * max(cos2, 1e-12))
+    if big_l < 2.0 or r_m > 10 * R_EARTH_EQ_M:
+        return 0.0
+    if big_l < plasmapause_l:
+        return 1390.0 * (3.0 / big_l) ** 4.83 * CM3
+    return 124.0 * (3.0 / big_l) ** 4.0 * CM3
 
 
 def earth_tec_m2(prop, x_m: np.ndarray, u: np.ndarray, length_m: float) -> float:
@@ -131,18 +132,17 @@ def earth_tec_m2(prop, x_m: np.ndarray, u: np.ndarray, length_m: float) -> float
     if s_end <= 0.0:
         return 0.0
     vtec = prop.ionosphere_vtec_tecu * TECU_PER_M2
+    (x0, y0, z0), (ux, uy, uz) = (float(v) for v in x_m), (float(v) for v in u)
+    hmax, scale = prop.ionosphere_hmax_m, prop.ionosphere_scale_height_m
+    ps, pp = prop.plasmasphere_scale, prop.plasmapause_l
 
     def density(s):
         """Electron density (m^-3) at ``s`` metres along the ray."""
-        r = x_m + s * u
-        rn = math.sqrt(float(r @ r))
-        n = 0.0
-        if vtec > 0:
-            n += float(chapman_density_m3(rn - R_EARTH_EQ_M, vtec, prop.ionosphere_hmax_m,
-                                          prop.ionosphere_scale_height_m))
-        if prop.plasmasphere_scale > 0:
-            n += prop.plasmasphere_scale * float(
-                plasmasphere_density_m3(rn, r[2], prop.plasmapause_l))
+        rz = z0 + s * uz
+        rn = math.sqrt((x0 + s * ux) ** 2 + (y0 + s * uy) ** 2 + rz * rz)
+        n = chapman_density_m3(rn - R_EARTH_EQ_M, vtec, hmax, scale) if vtec > 0 else 0.0
+        if ps > 0:
+            n += ps * plasmasphere_density_m3(rn, rz, pp)
         return n
 
     pts = [s_ca] if 0.0 < s_ca < s_end else None
