@@ -13,7 +13,7 @@ from rings_payload.errors import OutputExistsError, RingsError
 
 # ----------------------------------------------------------------------------- correlate
 def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_fit="auto",
-                       ground_model="consensus"):
+                       ground_model="consensus", dispersive="none"):
     """Tone-correlate a session and write its products (``rings correlate``, ``rings demo``).
 
     Parameters
@@ -34,6 +34,8 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_f
         The tone estimator's fit (:func:`~rings_payload.correlator.pipeline.correlate`).
     ground_model : str
         The a-priori delay model (:data:`~rings_payload.correlator.apriori.GROUND_MODELS`).
+    dispersive : str
+        The dispersive term (:data:`~rings_payload.correlator.dispersive.DISPERSIVE_MODES`).
 
     Returns
     -------
@@ -63,7 +65,7 @@ def correlate_to_files(inputs, truth, out, force, plot=True, quiet=True, phase_f
     quiet = quiet or not sys.stderr.isatty()
     with progress(1 if quiet else work_samples(inputs), "correlating", quiet) as bar:
         res = correlate(inputs, progress=bar.update, phase_fit=phase_fit,
-                        ground_model=ground_model)
+                        ground_model=ground_model, dispersive=dispersive)
     summary = jsonable(res.summary(tr))
     write_product(out, res, summary, force=force)
     if plot:
@@ -75,6 +77,22 @@ def _fit_words(s: dict) -> str:
     """How the reference tone's phases were fitted, in words for the summary line."""
     fits = s["tones"][0].get("phase_fit", ["line", "line"]) if s.get("tones") else ["line"]
     return "line fit" if all(f == "line" for f in fits) else "quadratic fit"
+
+
+def _dispersive_line(s: dict) -> str:
+    """The dispersive term in words: fitted (with the TEC) or unmodelled (with what the plan
+    could fit and the bias per TECU the group delay carries)."""
+    head = "  dispersive term     "
+    if "dispersive_term" not in s:
+        return ""
+    if s["dispersive_term"] == "fitted":
+        return (f"{head}fitted ({s['dispersive_mode']}): dTEC {s['dtec_tecu']:+.4g} +/- "
+                f"{s['dtec_sigma_tecu']:.3g} TECU; without it the group delay "
+                f"{s['delay_group_s']:.15f} s +/- {s['delay_group_sigma_s']:.3e} s")
+    plan = (f"plan dTEC sigma {s['dtec_sigma_tecu']:.3g} TECU" if s["dispersive_estimable"]
+            else f"{len(s['tones_hz'])} tones: not estimable")
+    return (f"{head}unmodelled ({plan}); {s['dispersive_bias_per_tecu_s']:.3e} s of delay "
+            "per TECU of differential TEC")
 
 
 def format_summary(s: dict) -> str:
@@ -90,13 +108,14 @@ def format_summary(s: dict) -> str:
     str
         The delay and angle with their sigmas, the tone phase sigma against its CRLB, the
         ambiguity ladder (each stage safe or AT RISK), the clock estimates where there
-        were comparisons, the phase delay where resolved, and the errors where the
-        summary has the truth.
+        were comparisons, the phase delay where resolved, the dispersive term (fitted or
+        unmodelled), and the errors where the summary has the truth.
     """
     lines = [
         f"session {s['session']}: stations {s['stations'][0]} -> {s['stations'][1]}, "
         f"baseline {s['baseline_m'] / 1e3:.3f} km",
-        f"  differential delay  {s['delay_s']:.15f} s  +/- {s['delay_sigma_s']:.3e} s (group)",
+        f"  differential delay  {s['delay_s']:.15f} s  +/- {s['delay_sigma_s']:.3e} s "
+        f"({'non-dispersive' if s.get('dispersive_term') == 'fitted' else 'group'})",
         f"  angle theta         {s['theta_rad']:.12f} rad ({s['theta_deg']:.9f} deg) "
         f"+/- {s['theta_sigma_rad']:.3e} rad",
         f"  tone phase sigma    {s['tone_phase_sigma_rad']:.3e} rad (CRLB "
@@ -115,10 +134,15 @@ def format_summary(s: dict) -> str:
     if s.get("phase_delay_s") is not None:
         lines.append(f"  phase delay         {s['phase_delay_s']:.15f} s +/- "
                      f"{s['phase_delay_sigma_s']:.3e} s (carrier cycle resolved)")
+    if _dispersive_line(s):
+        lines.append(_dispersive_line(s))
     if "delay_true_s" in s:
         lines.append(f"  vs truth: delay error {s['delay_error_s']:+.3e} s "
                      f"({s['delay_error_s'] / s['delay_sigma_s']:+.2f} sigma), theta error "
                      f"{s['theta_error_rad']:+.3e} rad")
+        if s.get("dtec_error_tecu") is not None:
+            lines.append(f"            dTEC error {s['dtec_error_tecu']:+.3e} TECU (truth "
+                         f"{s['dtec_true_tecu']:+.4g} TECU)")
         if "clock_differential_residual_s" in s:
             lines.append(f"            differential residual clock error "
                          f"{s['clock_differential_residual_s']:+.3e} s")
@@ -189,11 +213,16 @@ def refuse_clobbering(out, inputs) -> None:
               default="consensus", show_default=True,
               help="tones: the a-priori delay model (consensus: relativistic, IERS terms; "
                    "no-shapiro: without the gravitational delay; newtonian: geocentric)")
+@click.option("--dispersive", type=click.Choice(["none", "fit", "auto"]), default="none",
+              show_default=True,
+              help="tones: the dispersive term (none: the group delay, TEC unmodelled; fit: "
+                   "a differential-TEC term in the multi-tone fit, 3+ tones; auto: fit where "
+                   "the plan's TEC sigma is below 1 TECU)")
 @click.option("--quiet", is_flag=True, help="no progress bar")
 @click.option("--max-archive-bytes", type=click.IntRange(min=1), default=None,
               help="the most a .sigmf archive may expand to (default 2 GiB)")
 def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len, scheduler,
-                  workers, phase_fit, ground_model, quiet, max_archive_bytes):
+                  workers, phase_fit, ground_model, dispersive, quiet, max_archive_bytes):
     """Correlate a .sigmf-collection (or .sigmf-meta files): delay, sigma, angle.
 
     \f
@@ -226,6 +255,8 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
         ``--phase-fit``, tones: ``auto``, ``line`` or ``quadratic``.
     ground_model : str
         ``--ground-model``, tones: ``consensus``, ``no-shapiro`` or ``newtonian``.
+    dispersive : str
+        ``--dispersive``, tones: ``none``, ``fit`` or ``auto``.
     quiet : bool
         ``--quiet``: no progress bar.
     max_archive_bytes : int or None
@@ -265,7 +296,8 @@ def correlate_cmd(inputs, truth, out, as_json, force, mode, tone, ap_s, fft_len,
             click.echo(f"wrote {out} (visibilities) and {png}")
         return
     _, summary = correlate_to_files(list(inputs), truth, out, force, quiet=quiet or as_json,
-                                    phase_fit=phase_fit, ground_model=ground_model)
+                                    phase_fit=phase_fit, ground_model=ground_model,
+                                    dispersive=dispersive)
     if as_json:
         echo_json(summary)
     else:

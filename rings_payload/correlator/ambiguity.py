@@ -15,7 +15,8 @@ delay sees as such.  ``dd_k`` is ambiguous by ``2 pi``, i.e. the delay by
 500.1-G-2, sec. 2; Curkendall & Border 2013), choosing at each stage the integer closest to
 the previous stage's estimate; a stage is *safe* when half its ambiguity spacing exceeds
 5 sigma of the previous estimate.  The final group delay is the generalised least-squares slope of
-the unwrapped phases against frequency.
+the unwrapped phases against frequency; with ``dispersive`` the same phases also fit a
+differential-TEC term (:mod:`.dispersive`), whose non-dispersive delay is reported where asked.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from rings_payload.correlator.dispersive import DispersiveFit, fit_dispersive
 
 SAFE_SIGMAS = 5.0
 
@@ -67,7 +70,8 @@ class DelaySolution:
     Attributes
     ----------
     delay_s : float
-        The group delay: the generalised least-squares fit over every tone, s.
+        The reported delay, s: the generalised least-squares fit over every tone, without
+        the dispersive term (the group delay) unless ``dispersive_fitted``.
     sigma_s : float
         Its formal 1-sigma from the phase covariance (no clock term), s.
     cycles : ndarray
@@ -78,6 +82,15 @@ class DelaySolution:
     phase_delay_s, phase_delay_sigma_s : float or None
         The carrier phase delay of the reference tone, where the group delay pins its
         cycle (None otherwise).
+    group_delay_s, group_sigma_s : float or None
+        The fit without the dispersive term (the group delay) and its sigma, whichever is
+        reported.
+    dispersive : DispersiveFit or None
+        The two-term fit of the same phases (:func:`~.dispersive.fit_dispersive`).
+    dispersive_mode : str
+        The ``dispersive`` asked for (:data:`~.dispersive.DISPERSIVE_MODES`).
+    dispersive_fitted : bool
+        ``delay_s`` and ``sigma_s`` are the two-term fit's non-dispersive delay.
     """
 
     delay_s: float
@@ -86,6 +99,11 @@ class DelaySolution:
     stages: list[LadderStage] = field(default_factory=list)
     phase_delay_s: float | None = None
     phase_delay_sigma_s: float | None = None
+    group_delay_s: float | None = None
+    group_sigma_s: float | None = None
+    dispersive: DispersiveFit | None = None
+    dispersive_mode: str = "none"
+    dispersive_fitted: bool = False
 
     @property
     def all_safe(self) -> bool:
@@ -96,7 +114,8 @@ class DelaySolution:
 def solve_group_delay(freqs_hz, dd_rad, cov_rad2, tau_apriori_s: float,
                       sigma_apriori_s: float, g: float = 1.0, ref: int = 0,
                       d_ref_rad: float | None = None,
-                      var_ref_rad2: float | None = None) -> DelaySolution:
+                      var_ref_rad2: float | None = None,
+                      dispersive: str = "none") -> DelaySolution:
     """Group delay from per-tone differential phases, by the ambiguity ladder and GLS.
 
     Parameters
@@ -119,10 +138,20 @@ def solve_group_delay(freqs_hz, dd_rad, cov_rad2, tau_apriori_s: float,
     d_ref_rad, var_ref_rad2 : float, optional
         The reference tone's own differential phase ``D_ref`` and its variance: with them
         the carrier phase delay is resolved where the group delay pins its cycle.
+    dispersive : str
+        ``none`` (the group delay is reported), ``fit`` (the two-term fit's non-dispersive
+        delay) or ``auto`` (that where the plan's TEC sigma allows it:
+        :meth:`~.dispersive.DispersiveFit.use`).  The two-term fit is computed whatever
+        the choice.
 
     Returns
     -------
     DelaySolution
+
+    Raises
+    ------
+    ValueError
+        ``dispersive`` unknown, or ``fit`` with fewer than three tones.
 
     Notes
     -----
@@ -139,7 +168,11 @@ def solve_group_delay(freqs_hz, dd_rad, cov_rad2, tau_apriori_s: float,
 
     The phase delay: where ``0.5 / |f_ref| >= 5 sigma``, ``tau_ph = tau_apriori - (D_ref + 2
     pi n) / (2 pi f_ref g)`` with ``n`` nearest to the group delay, and sigma
-    ``sqrt(var_ref_rad2) / (2 pi f_ref g)``.  It is skipped without ``d_ref_rad``.
+    ``sqrt(var_ref_rad2) / (2 pi f_ref g)``.  It is skipped without ``d_ref_rad``.  Where
+    the two-term fit is reported, its delay and sigma replace the group delay's, and the
+    integer ``n`` is the one nearest to its predicted phase delay ``tau - a / (g f_ref^2)``,
+    resolved where ``0.5 / |f_ref|`` is at least 5 of that prediction's sigma.  The ladder's
+    integers come from the one-term stages either way.
     """
     f = np.asarray(freqs_hz, dtype=float)
     dd = np.asarray(dd_rad, dtype=float)
@@ -168,11 +201,18 @@ def solve_group_delay(freqs_hz, dd_rad, cov_rad2, tau_apriori_s: float,
     beta = (x @ ci @ u) / fisher
     delay = tau_apriori_s - beta / (2 * np.pi * g)
     sigma = 1.0 / math.sqrt(fisher) / (2 * np.pi * g)
-    sol = DelaySolution(delay, sigma, cycles, stages)
-    if d_ref_rad is not None and 0.5 / abs(f[ref]) >= SAFE_SIGMAS * sigma:
+    disp = fit_dispersive(f, u, cov, tau_apriori_s, g, ref)
+    sol = DelaySolution(delay, sigma, cycles, stages, group_delay_s=delay, group_sigma_s=sigma,
+                        dispersive=disp, dispersive_mode=dispersive,
+                        dispersive_fitted=disp.use(dispersive))
+    pred, pred_sigma = delay, sigma  # what pins the carrier cycle
+    if sol.dispersive_fitted:
+        sol.delay_s, sol.sigma_s = disp.delay_s, disp.delay_sigma_s
+        pred, pred_sigma = disp.phase_delay_s, disp.phase_delay_sigma_s
+    if d_ref_rad is not None and 0.5 / abs(f[ref]) >= SAFE_SIGMAS * pred_sigma:
         base = tau_apriori_s - d_ref_rad / (2 * np.pi * f[ref] * g)
         step = 1.0 / (f[ref] * g)
-        n = round((base - delay) / step)
+        n = round((base - pred) / step)
         sol.phase_delay_s = base - n * step
         sol.phase_delay_sigma_s = math.sqrt(var_ref_rad2 or 0.0) / (2 * np.pi * f[ref] * g)
     return sol

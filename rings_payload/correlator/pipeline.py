@@ -4,7 +4,8 @@ Steps: open and check the recordings (two stations, the same tones) -> the groun
 model -> evaluation epochs ``t1`` (station 1) and ``t2'`` (station 2, the same a-priori
 wavefront; the differential delay is up to ~0.28 s) chosen symmetric about the recordings'
 centre -> per station and tone the residual phase at its epoch -> differential phases
-``D_k`` -> ambiguity ladder -> group delay -> near-field angle.
+``D_k`` -> ambiguity ladder -> group delay (and the two-term fit with a differential TEC,
+reported where ``dispersive`` asks: :mod:`.dispersive`) -> near-field angle.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from rings_payload.correlator.clockfit import (
     predicted_clock_sigma_s,
     station_clock,
 )
+from rings_payload.correlator.dispersive import DISPERSIVE_MODES
 from rings_payload.correlator.inputs import RecordingSet, gather
 from rings_payload.correlator.result import CorrelationResult, wrap
 from rings_payload.correlator.tonephase import estimate_tone_phase, relative_phase
@@ -143,10 +145,11 @@ def _epochs(gm: GroundModel, centre: float) -> tuple[float, float]:
 
 def _estimate(su: Setup, centre: float, seg_s: float,
               sample_spans: list[tuple[int, int]] | None = None,
-              progress=None, phase_fit: int | str = "auto") -> CorrelationResult:
+              progress=None, phase_fit: int | str = "auto",
+              dispersive: str = "none") -> CorrelationResult:
     """Tone phases at the epochs about ``centre``, the ladder, the group delay, the angle
     (``sample_spans``: per station, the file samples to use; ``phase_fit``: the tone
-    estimator's ``fit_degree``)."""
+    estimator's ``fit_degree``; ``dispersive``: as for :func:`correlate`)."""
     rs, gm = su.rs, su.gm
     t1, t2 = _epochs(gm, centre)
     for (t0, t_end), t in zip(su.spans_s, (t1, t2), strict=True):
@@ -178,7 +181,8 @@ def _estimate(su: Setup, centre: float, seg_s: float,
     ref_var = sum(phases[(j, 0)].line_sigma_rad ** 2 for j in range(2))
     tone_var = {k: sum(phases[(j, k)].line_sigma_rad ** 2 for j in range(2)) for k in others}
     cov = np.array([[tone_var[k] * (k == m) + ref_var for m in others] for k in others])
-    sol = solve_group_delay(rs.freqs_hz, dd, cov, apriori, sig_ap, g, 0, dphi[0], dvar[0])
+    sol = solve_group_delay(rs.freqs_hz, dd, cov, apriori, sig_ap, g, 0, dphi[0], dvar[0],
+                            dispersive)
     # the angle is inverted on the Newtonian model: the relativistic part comes off first
     ang = solve_theta(gm.eph[0], gm.eph[1], gm.prior, t1,
                       sol.delay_s - gm.relativistic_correction_s(t1))
@@ -199,7 +203,7 @@ PHASE_FITS = {"auto": "auto", "line": 1, "quadratic": 2}
 def correlate(inputs: list[str | Path], seg_s: float = 0.1,
               clock_window_s: float | None = None, clock_order: int = 1,
               progress=None, phase_fit: str = "auto",
-              ground_model: str = "consensus") -> CorrelationResult:
+              ground_model: str = "consensus", dispersive: str = "none") -> CorrelationResult:
     """Correlate one session in tone mode: differential delay and angle.
 
     Parameters
@@ -223,6 +227,15 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
         declared a-priori errors allow), ``"line"`` or ``"quadratic"``
         (:func:`~rings_payload.correlator.tonephase.estimate_tone_phase`'s
         ``fit_degree``; the relative phases of the ladder always fit lines).
+    ground_model : str
+        The a-priori delay model (:data:`~rings_payload.correlator.apriori.GROUND_MODELS`).
+    dispersive : str
+        The dispersive term (:data:`~rings_payload.correlator.dispersive.DISPERSIVE_MODES`):
+        ``none`` reports the group delay (the TEC term is unmodelled; the two-term fit is
+        still computed and reported beside it), ``fit`` the non-dispersive delay of the fit
+        with a differential-TEC term (three or more tones), ``auto`` that fit where the
+        plan's TEC sigma is below 1 TECU
+        (:data:`~rings_payload.correlator.dispersive.AUTO_MAX_TEC_SIGMA_TECU`).
 
     Returns
     -------
@@ -232,9 +245,11 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
     ------
     RecordingError
         The recordings do not form a baseline (:func:`gather`), do not overlap in
-        wavefront time, or hold too little valid data.
+        wavefront time, or hold too little valid data; ``dispersive = "fit"`` with
+        fewer than three tones.
     ValueError
-        ``phase_fit`` is not one of :data:`PHASE_FITS`.
+        ``phase_fit`` is not one of :data:`PHASE_FITS`, ``dispersive`` not one of
+        :data:`~rings_payload.correlator.dispersive.DISPERSIVE_MODES`.
 
     Notes
     -----
@@ -253,10 +268,17 @@ def correlate(inputs: list[str | Path], seg_s: float = 0.1,
     """
     if phase_fit not in PHASE_FITS:
         raise ValueError(f"phase_fit = {phase_fit!r}; accepted: {', '.join(PHASE_FITS)}")
+    if dispersive not in DISPERSIVE_MODES:
+        raise ValueError(f"dispersive = {dispersive!r}; accepted: {', '.join(DISPERSIVE_MODES)}")
     su = setup(inputs, clock_window_s, clock_order, carriers_only=True,
                ground_model=ground_model)
+    if dispersive == "fit" and len(su.rs.freqs_hz) < 3:
+        raise RecordingError(f"dispersive = 'fit': the recordings carry "
+                             f"{len(su.rs.freqs_hz)} tones, which leave no freedom for the TEC "
+                             "term; accepted: a plan of 3 or more tones, or none / auto")
     centre = 0.5 * (max(s[0] for s in su.spans_s) + min(s[1] for s in su.spans_s))
-    return _estimate(su, centre, seg_s, progress=progress, phase_fit=PHASE_FITS[phase_fit])
+    return _estimate(su, centre, seg_s, progress=progress, phase_fit=PHASE_FITS[phase_fit],
+                     dispersive=dispersive)
 
 
 def work_samples(inputs: list[str | Path]) -> int:

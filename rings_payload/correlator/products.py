@@ -4,7 +4,9 @@ the PNG of where the delay comes from is :func:`.figure.plot_observables`.
 HDF5 layout::
 
     /                         attrs: rings_version, summary_json, inputs_json
-    /estimates                attrs: every scalar of the summary (delay_s, theta_rad, ...)
+    /estimates                attrs: every scalar of the summary (delay_s, theta_rad, ...,
+                              dtec_tecu, dtec_sigma_tecu) and its dispersive_mode and
+                              dispersive_term (text)
     /tones/<tone>             attrs: freq_hz, diff_phase_rad, diff_phase_sigma_rad
     /tones/<tone>/<station>   datasets seg_t_s, seg_resid_rad, seg_amp;
                               attrs: phase_rad, sigma_rad, rate_rad_per_s, snr_per_sample,
@@ -71,7 +73,8 @@ def write_product(path: Path, result, summary: dict, force: bool = False) -> Pat
     summary : dict
         Its summary (``result.summary(truth)``, JSON-serialisable): stored whole as
         ``summary_json``, and its scalar entries (int, float, bool, numpy scalars) as
-        attributes of ``/estimates``.
+        attributes of ``/estimates``, with the text of ``dispersive_mode`` and
+        ``dispersive_term``.
     force : bool
         Overwrite an existing file.
 
@@ -100,6 +103,9 @@ def write_product(path: Path, result, summary: dict, force: bool = False) -> Pat
         for k, v in summary.items():
             if isinstance(v, int | float | bool | np.generic) and v is not None:
                 est.attrs[k] = v
+        for k in ("dispersive_mode", "dispersive_term"):  # how delay_s was formed
+            if isinstance(summary.get(k), str):
+                est.attrs[k] = summary[k]
         for k, name in enumerate(result.rs.tone_names):
             tg = f.create_group(f"tones/{name}")
             tg.attrs["freq_hz"] = result.rs.freqs_hz[k]

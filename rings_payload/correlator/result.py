@@ -13,6 +13,7 @@ from rings_payload.clocks.gnss import (
     ClockEstimate,
 )
 from rings_payload.correlator.ambiguity import DelaySolution
+from rings_payload.correlator.dispersive import truth_dtec_tecu
 from rings_payload.correlator.inputs import RecordingSet, masked_spans
 
 
@@ -118,7 +119,10 @@ class CorrelationResult:
             only to report errors: adds ``delay_true_s``, ``delay_error_s``,
             ``theta_true_rad``, ``theta_error_rad`` (and ``phase_delay_error_s``),
             ``clock_residual_s`` per station with ``clock_differential_residual_s``, and
-            per tone ``diff_phase_error_rad`` and ``crlb_rad``.  It must be the truth of
+            per tone ``diff_phase_error_rad`` and ``crlb_rad``, and the dispersive term's
+            ``dtec_true_tecu`` (its ``/media``), ``dtec_error_tecu``,
+            ``dispersive_bias_true_s``, ``delay_group_error_s`` and
+            ``delay_nondispersive_error_s``.  It must be the truth of
             these recordings (``truth.check_recordings``: a ``RecordingError`` otherwise).
 
         Returns
@@ -132,7 +136,8 @@ class CorrelationResult:
             curvature-bias scale and the NCO table's mean phase removed,
             SNRs (dB, ``snr_per_sample``) and residual rates (Hz), and the data loss per
             channel; ``epoch_utc`` (``rings:time``) is the UTC instant that ``t1_s``,
-            ``t2_s`` and every other time counts from.
+            ``t2_s`` and every other time counts from; the dispersive term
+            (:meth:`_dispersive_fields`).
 
         Notes
         -----
@@ -187,6 +192,7 @@ class CorrelationResult:
                  "adc_clipped_components": self.rs.recs[(j, k)].glob["rings:receiver"].get(
                      "counters", {}).get("adc_clipped_components")}
                 for (j, k), p in sorted(self.phases.items())],
+            **self._dispersive_fields(truth),
         }
         n_ref = [self.phases[(j, 0)].n_samples for j in range(2)]
         snr_ref = [self.phases[(j, 0)].snr_per_sample * self.phases[(j, 0)].kappa
@@ -235,6 +241,46 @@ class CorrelationResult:
                 t["diff_phase_error_rad"] = float(wrap(self.diff_phase_rad[k] - true_d))
                 t["crlb_rad"] = truth.crlb_phase_rad(ids, t["name"],
                                                      min(t["n_samples"])) * self._fit_factor(k)
+        return d
+
+    def _dispersive_fields(self, truth=None) -> dict:
+        """The summary's dispersive term (:mod:`.dispersive`).
+
+        ``dispersive_mode`` (asked), ``dispersive_term`` (``fitted``: ``delay_s`` is the
+        two-term fit's; ``unmodelled``: the group delay, which carries
+        ``dispersive_bias_per_tecu_s`` per TECU of differential TEC), ``dispersive_estimable``
+        (three or more tones), ``delay_group_s`` / ``delay_group_sigma_s`` (the fit without
+        the TEC term), ``delay_nondispersive_s`` / ``delay_nondispersive_sigma_s``,
+        ``dtec_tecu`` / ``dtec_sigma_tecu`` (station 1 minus station 2; the sigma is the
+        plan's, reported whatever the mode) and ``dtec_delay_correlation`` of the two-term
+        fit (None where not estimable); with ``truth`` the errors against its delay and its
+        differential TEC, and ``dispersive_bias_true_s``, the group delay's share of it.
+        """
+        s = self.solution
+        fit = s.dispersive
+        est = fit is not None and fit.estimable
+        d = {
+            "dispersive_mode": s.dispersive_mode,
+            "dispersive_term": "fitted" if s.dispersive_fitted else "unmodelled",
+            "dispersive_estimable": est,
+            "dispersive_bias_per_tecu_s": fit.bias_per_tecu_s if fit is not None else None,
+            "delay_group_s": s.group_delay_s, "delay_group_sigma_s": s.group_sigma_s,
+            "delay_nondispersive_s": fit.delay_s if est else None,
+            "delay_nondispersive_sigma_s": fit.delay_sigma_s if est else None,
+            "dtec_tecu": fit.dtec_tecu if est else None,
+            "dtec_sigma_tecu": fit.dtec_sigma_tecu if est else None,
+            "dtec_delay_correlation": fit.correlation if est else None,
+        }
+        if truth is not None and fit is not None:
+            dt = truth.delay_at(self.t1_s)
+            tec = truth_dtec_tecu(truth.path, self.rs.station_ids, self.t1_s, self.t2_s)
+            d.update({
+                "dtec_true_tecu": tec, "dtec_error_tecu": fit.dtec_tecu - tec if est else None,
+                "dispersive_bias_true_s": fit.bias_per_tecu_s * tec,
+                "delay_group_error_s": (s.group_delay_s - dt
+                                        if s.group_delay_s is not None else None),
+                "delay_nondispersive_error_s": fit.delay_s - dt if est else None,
+            })
         return d
 
     def _fit_factor(self, k: int) -> float:
