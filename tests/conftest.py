@@ -45,12 +45,16 @@ def short(sc=None, **sections):
 
 def noise_off(**extra):
     """Thermal noise off, float recordings of the fast receiver (unless ``extra`` says
-    otherwise), perfect orbit knowledge and clocks, exact prior range."""
+    otherwise), perfect orbit knowledge and clocks, exact prior range, the vacuum world
+    (``[propagation]`` off: the tests of the world switch it on themselves)."""
+    from rings_payload.emulator.model import PROPAGATION_OFF
+
     st = [dict(vars(s), od_error_m=0.0, clock_offset_s=0.0, clock_rate=0.0)
           for s in scenario.default().stations]
     return short(noise={"thermal": False},
                  receiver={"model": "fast", "output_datatype": "cf32_le", **extra},
-                 stations=st, target={"prior_range_error_m": 0.0}, clock={"preset": "ideal"})
+                 stations=st, target={"prior_range_error_m": 0.0}, clock={"preset": "ideal"},
+                 propagation=PROPAGATION_OFF)
 
 
 def sdr_capture(base: Path, seconds: float = 0.5, fs: float = 256_000.0) -> Path:

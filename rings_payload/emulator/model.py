@@ -49,9 +49,13 @@ from rings_payload.signal.linkbudget import LinkBudget, link_budget
 PROPAGATION_OFF = {"relativity": False, "solar_plasma_scale": 0.0, "ionosphere_vtec_tecu": 0.0,
                    "plasmasphere_scale": 0.0}
 #: ``[propagation]`` as the world is: relativity, the solar wind at its model density, a
-#: 20 TECU ionosphere and the plasmasphere (not yet the default: issue 27's follow-up)
+#: 20 TECU ionosphere and the plasmasphere (the embedded default scenario's)
 PROPAGATION_WORLD = {"relativity": True, "solar_plasma_scale": 1.0, "ionosphere_vtec_tecu": 20.0,
                      "plasmasphere_scale": 1.0}
+#: interval of the truth's relativistic and media delay series (degree 6): they differ from
+#: the 1 s series by < 2e-16 s on the default session (a few float64 ulps of the delay;
+#: measured), at an eighth of the cost
+WORLD_FIT_H_S = 8.0
 EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
 MARGIN_S = 30.0  # ephemeris span beyond the session on either side
 
@@ -349,15 +353,15 @@ def _world(scn: Scenario, eph_true, target, newtonian, r0_s: float):
     if prop.relativity:
         tau_ref = lt.light_time_s(sky, eph_true[0], target, 0.0)[0]
         delay_true = [DelayPolynomial.fit(
-            lambda t, e=e: lt.relative_delay_s(sky, e, target, tau_ref, t), -2.0, T + 2.0)
-            for e in eph_true]
+            lambda t, e=e: lt.relative_delay_s(sky, e, target, tau_ref, t), -2.0, T + 2.0,
+            h_s=WORLD_FIT_H_S) for e in eph_true]
     media = Media(scn, eph_true, target,
                   lambda t: sky.body_m("sun", t + sky.tdb_minus_tt_s(t)), -2.0, T + 2.0)
     if not media.active:
         return delay_true, None, media
     tone_delay = [[DelayPolynomial.fit(
         lambda t, j=j, f=tn.freq_hz: delay_true[j](t) + media.phase_delay_s(j, f, t),
-        -2.0, T + 2.0) for tn in scn.tones] for j in range(len(eph_true))]
+        -2.0, T + 2.0, h_s=WORLD_FIT_H_S) for tn in scn.tones] for j in range(len(eph_true))]
     return delay_true, tone_delay, media
 
 
