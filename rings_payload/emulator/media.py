@@ -39,6 +39,7 @@ import math
 import numpy as np
 from scipy.integrate import quad
 from scipy.interpolate import CubicSpline
+from scipy.optimize import brentq
 
 from rings_payload.constants import (
     C_M_PER_S,
@@ -148,9 +149,33 @@ def earth_tec_m2(prop, x_m: np.ndarray, u: np.ndarray, length_m: float) -> float
             n += ps * plasmasphere_density_m3(rn, rz, pp)
         return n
 
-    pts = [s_ca] if 0.0 < s_ca < s_end else None
+    edges = _density_edges(x_m, u, s_end, pp if ps > 0 else None)
+    pts = sorted(p for p in {s_ca, *edges} if 0.0 < p < s_end) or None
     val, _ = quad(density, 0.0, s_end, points=pts, limit=400, epsrel=1e-9, epsabs=1e3)
     return val
+
+
+def _density_edges(x_m: np.ndarray, u: np.ndarray, s_end: float,
+                   plasmapause_l: float | None) -> list[float]:
+    """Where the ray crosses the plasmasphere model's edges (``L = 2``, the plasmapause,
+    ``r = 10 R_E``: the density jumps there), found on 4001 points and refined by Brent's
+    method: quad's breakpoints, without which it may not converge.  None: no plasmasphere."""
+    if plasmapause_l is None:
+        return []
+
+    def edge_functions(s):
+        """``(L - 2, L - L_pp, r - 10 R_E)`` at ``s`` metres along the ray."""
+        r = x_m[None, :] + np.atleast_1d(s)[:, None] * u[None, :]
+        rn = np.linalg.norm(r, axis=1)
+        big_l = rn / (R_EARTH_EQ_M * np.maximum(1.0 - (r[:, 2] / rn) ** 2, 1e-12))
+        return np.stack([big_l - 2.0, big_l - plasmapause_l, rn - 10 * R_EARTH_EQ_M])
+
+    s = np.linspace(0.0, s_end, 4001)
+    g = edge_functions(s)
+    out = []
+    for k, i in zip(*np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0), strict=True):
+        out.append(brentq(lambda q, k=k: float(edge_functions(q)[k][0]), s[i], s[i + 1]))
+    return out
 
 
 def check_above_limb(x_m: np.ndarray, u: np.ndarray, length_m: float, where: str) -> None:
