@@ -184,8 +184,13 @@ def _budget_section(out_dir: Path, quick: bool, force: bool) -> list[str]:
             f"{n} sessions per source (fast receiver, seed 0"
             + (", `--quick`: fewer sessions, wider intervals" if quick else "") + "). "
             "*predicted*: the analytic value of the injected statistics; the all-on rows "
-            "predict the modelled terms only (the emulator has no dispersive, Earth-orientation "
-            "or plasma error). Files: `budget/`.", "", budget.markdown(res["rows"]), "",
+            "predict the random terms only (the emulator has no dispersive or "
+            "Earth-orientation error). What changed against the paper's Table 2: relativity, "
+            "solar plasma and ionosphere are the truth's own world (the scenario's "
+            "`[propagation]`), signed biases measured as the mean of noiseless sessions; "
+            "the paper's 0.006 ns plasma term is a quasar-differenced ground value and is "
+            "replaced by the GEO rays' own. Files: `budget/`.", "",
+            budget.markdown(res["rows"]), "",
             "![budget](budget/budget.png)", ""]
 
 
