@@ -56,7 +56,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2
 
-from rings_payload.budget.propagation import PROPAGATION_TERMS, angle_terms_s, session_world
+from rings_payload.budget.propagation import (
+    PROPAGATION_TERMS,
+    angle_terms_s,
+    session_world,
+    world_of,
+)
 from rings_payload.budget.recompute import tone_phase_crlb_rad, wide_tones
 from rings_payload.constants import C_M_PER_S
 from rings_payload.scenario import Scenario, from_dict
@@ -87,8 +92,9 @@ def source_scenario(base: Scenario, source: str) -> Scenario:
         scenario, 10 m or 100 m on both stations; for ``noiseless`` and the propagation
         sources no noise, perfect clocks and orbits, exact 1PPS comparisons
         (``gnss_sigma_s = 0``), and ``[propagation]`` off but for the
-        source's own keys (at the scenario's values).  Every source but ``all`` runs with
-        ``[propagation]`` off unless it is its own.
+        source's own keys (at the values of
+        :func:`~rings_payload.budget.propagation.world_of`).  Every source but ``all`` runs
+        with ``[propagation]`` off unless it is its own.
 
     Raises
     ------
@@ -139,10 +145,12 @@ BIAS_SESSIONS = 8
 
 def _world_of(base: Scenario, source: str) -> dict | None:
     """The ``[propagation]`` of a noiseless source (None for the others): the vacuum for
-    ``noiseless``, else only the source's own keys at the scenario's values."""
+    ``noiseless``, else only the source's own keys at the values of
+    :func:`~rings_payload.budget.propagation.world_of` (the scenario's world, or the
+    reference world for a vacuum scenario)."""
     from rings_payload.emulator.model import PROPAGATION_OFF
 
-    p = base.propagation
+    p = world_of(base)
     keys = {"noiseless": (), "relativity": ("relativity",), "plasma": ("solar_plasma_scale",),
             "ionosphere": ("ionosphere_vtec_tecu", "plasmasphere_scale")}.get(source)
     if keys is None:

@@ -140,29 +140,46 @@ def angle_terms_s(world: dict, freqs_hz, phase_sigmas_rad) -> dict:
                                               world["earth_dtec_m2"])}
 
 
-def world_at_centre(scn) -> dict:
-    """:func:`session_world` of the scenario's own session at ``t1 = duration_s / 2``.
+def world_of(scn):
+    """The world the propagation terms are those of: the scenario's own where any of its
+    ``[propagation]`` is on, else the reference world
+    (:data:`rings_payload.emulator.model.PROPAGATION_WORLD`), so that the budget of a
+    vacuum scenario still says what the world would add.
 
     Parameters
     ----------
     scn : Scenario
-        The scenario, ``[propagation]`` as it is (every term 0 where it is off).
+        The scenario.
+
+    Returns
+    -------
+    Propagation
+        A ``[propagation]`` section.
+    """
+    from rings_payload.emulator.model import PROPAGATION_WORLD
+
+    p = scn.propagation
+    if p.relativity or p.solar_plasma_scale > 0 or p.ionosphere_vtec_tecu > 0 \
+            or p.plasmasphere_scale > 0:
+        return p
+    return scn.replace(propagation=PROPAGATION_WORLD).propagation
+
+
+def world_at_centre(scn) -> dict:
+    """:func:`session_world` at ``t1 = duration_s / 2`` of the scenario in :func:`world_of`.
+
+    Parameters
+    ----------
+    scn : Scenario
+        The scenario.
 
     Returns
     -------
     dict
-        :func:`session_world` output (one :func:`~rings_payload.emulator.model.build`:
-        ~2 s with relativity on).
+        :func:`session_world` output (one :func:`~rings_payload.emulator.model.build`,
+        ~1.5 s with relativity on).
     """
     from rings_payload.emulator.model import build
 
-    if not _world_on(scn):
-        return {"residual_s": 0.0, "plasma_dtec_m2": 0.0, "earth_dtec_m2": 0.0}
-    return session_world(build(scn), 0.5 * scn.duration_s)
-
-
-def _world_on(scn) -> bool:
-    """Whether any of ``[propagation]`` is on."""
-    p = scn.propagation
-    return bool(p.relativity or p.solar_plasma_scale > 0 or p.ionosphere_vtec_tecu > 0
-                or p.plasmasphere_scale > 0)
+    w = scn.replace(propagation=vars(world_of(scn)))
+    return session_world(build(w), 0.5 * scn.duration_s)

@@ -51,9 +51,12 @@ from rings_payload.constants import (
 from rings_payload.errors import ScenarioError
 
 LIMB_ALTITUDE_M = 100e3  # a ray below this height above the equatorial radius is refused
-GRID_S = 10.0  # spacing of the slant-TEC tables (at least)
-#: at most this many table points: a day-long session is tabulated every 720 s, where the
-#: columns (which follow the GEO orbit's 86 164 s period) spline to ~1e-6 of their change
+#: spacing of the slant-TEC tables (at least; a multiple of it), the interval of the truth's
+#: delay series (``model.WORLD_FIT_H_S``): the spline's knots fall on the series' interval
+#: ends, where a degree-6 series need not follow a jump of the spline's third derivative
+GRID_S = 8.0
+#: at most about this many table points: a day-long session is tabulated every 720 s, where
+#: the columns (which follow the GEO orbit's 86 164 s period) spline to ~1e-6 of their change
 MAX_GRID_POINTS = 121
 CM3 = 1e6  # per cubic centimetre, in per cubic metre
 #: Leblanc, Dulk & Bougeret (1998) eq. 5: (coefficient in cm^-3, power of r in solar radii)
@@ -208,15 +211,15 @@ class Media:
     Attributes
     ----------
     t_s : numpy.ndarray
-        The table's reception times (every :data:`GRID_S`, or wider so that there are at
-        most :data:`MAX_GRID_POINTS`).
+        The table's reception times from ``t_lo_s``, every :data:`GRID_S` or a multiple
+        of it (about :data:`MAX_GRID_POINTS` at most).
     plasma_m2, earth_m2 : list of numpy.ndarray
         Per station, the solar-wind and the ionosphere-plus-plasmasphere columns (m^-2).
     """
 
     def __init__(self, scn, eph, target, sun_m, t_lo_s: float, t_hi_s: float):
         prop = scn.propagation
-        step = max(GRID_S, (t_hi_s - t_lo_s) / (MAX_GRID_POINTS - 1))
+        step = GRID_S * math.ceil((t_hi_s - t_lo_s) / ((MAX_GRID_POINTS - 1) * GRID_S))
         n = int(math.ceil((t_hi_s - t_lo_s) / step)) + 1
         self.t_s = t_lo_s + step * np.arange(max(n, 4))
         r0 = float(np.linalg.norm(target.position_m(0.0)[0])) / C_M_PER_S

@@ -24,7 +24,7 @@ from rings_payload.clocks.gnss import GNSS_CLASSES
 from rings_payload.clocks.model import StationClock
 from rings_payload.constants import C_M_PER_S
 from rings_payload.emulator.faults import Faults
-from rings_payload.emulator.media import Media
+from rings_payload.emulator.media import GRID_S, Media
 from rings_payload.geometry.delaypoly import DelayPolynomial
 from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
 from rings_payload.geometry.orbits import (
@@ -49,13 +49,13 @@ from rings_payload.signal.linkbudget import LinkBudget, link_budget
 PROPAGATION_OFF = {"relativity": False, "solar_plasma_scale": 0.0, "ionosphere_vtec_tecu": 0.0,
                    "plasmasphere_scale": 0.0}
 #: ``[propagation]`` as the world is: relativity, the solar wind at its model density, a
-#: 20 TECU ionosphere and the plasmasphere (the embedded default scenario's)
+#: 20 TECU ionosphere and the plasmasphere (opt-in; the budget's propagation rows use it)
 PROPAGATION_WORLD = {"relativity": True, "solar_plasma_scale": 1.0, "ionosphere_vtec_tecu": 20.0,
                      "plasmasphere_scale": 1.0}
 #: interval of the truth's relativistic and media delay series (degree 6): they differ from
 #: the 1 s series by < 2e-16 s on the default session (a few float64 ulps of the delay;
-#: measured), at an eighth of the cost
-WORLD_FIT_H_S = 8.0
+#: measured), at an eighth of the cost; a tone's series takes its delay series' intervals
+WORLD_FIT_H_S = GRID_S
 EPHEMERIS_STEP_S = 10.0  # spacing of the ephemeris tables written to the metadata
 MARGIN_S = 30.0  # ephemeris span beyond the session on either side
 
@@ -361,7 +361,7 @@ def _world(scn: Scenario, eph_true, target, newtonian, r0_s: float):
         return delay_true, None, media
     tone_delay = [[DelayPolynomial.fit(
         lambda t, j=j, f=tn.freq_hz: delay_true[j](t) + media.phase_delay_s(j, f, t),
-        -2.0, T + 2.0, h_s=WORLD_FIT_H_S) for tn in scn.tones] for j in range(len(eph_true))]
+        -2.0, T + 2.0, h_s=delay_true[j].h_s) for tn in scn.tones] for j in range(len(eph_true))]
     return delay_true, tone_delay, media
 
 

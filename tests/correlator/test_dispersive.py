@@ -173,7 +173,7 @@ def test_the_chain_none_is_biased_fit_is_not(plasma_run, tmp_path):
     assert r.solution.delay_s == r.solution.group_delay_s
     assert s["delay_error_s"] == pytest.approx(bias, rel=0.01)
     assert s["dispersive_bias_true_s"] == pytest.approx(bias, rel=0.01)
-    assert abs(s["delay_error_s"]) > 1e6 * s["delay_sigma_s"]
+    assert abs(s["delay_error_s"]) > 1e5 * s["delay_sigma_s"]  # noiseless: a float floor
     # fit, through the CLI
     out = tmp_path / "fit.h5"
     res = CliRunner().invoke(main, ["correlate", coll, "--truth", str(truth), "--out",
