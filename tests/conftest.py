@@ -36,9 +36,18 @@ def gnuradio_missing() -> str | None:
 
 
 def short(sc=None, **sections):
-    """The default scenario shortened to 10 s (plus any section updates)."""
+    """The default scenario shortened to 10 s, in the vacuum (plus any section updates).
+
+    The chain's tests compare the estimates with the vacuum's truth (each tone's phase the
+    non-dispersive delay's, the clocks on TT): a ``propagation`` update, or the tests of the
+    world (tests/emulator/test_world.py, tests/correlator/test_consensus.py, the demo and
+    the budget's propagation rows), switch the world on.
+    """
+    from rings_payload.emulator.model import PROPAGATION_OFF
+
     sc = sc or scenario.default()
-    upd = {"session": {"duration_s": 10.0, **sections.pop("session", {})}}
+    upd = {"session": {"duration_s": 10.0, **sections.pop("session", {})},
+           "propagation": PROPAGATION_OFF}
     upd.update(sections)
     return sc.replace(**upd)
 

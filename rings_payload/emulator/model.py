@@ -49,7 +49,7 @@ from rings_payload.signal.linkbudget import LinkBudget, link_budget
 PROPAGATION_OFF = {"relativity": False, "solar_plasma_scale": 0.0, "ionosphere_vtec_tecu": 0.0,
                    "plasmasphere_scale": 0.0}
 #: ``[propagation]`` as the world is: relativity, the solar wind at its model density, a
-#: 20 TECU ionosphere and the plasmasphere (opt-in; the budget's propagation rows use it)
+#: 20 TECU ionosphere and the plasmasphere (the embedded default scenario's)
 PROPAGATION_WORLD = {"relativity": True, "solar_plasma_scale": 1.0, "ionosphere_vtec_tecu": 20.0,
                      "plasmasphere_scale": 1.0}
 #: interval of the truth's relativistic and media delay series (degree 6): they differ from

@@ -138,10 +138,14 @@ def angle_scenario(epoch_utc: str, rate_hz: float, seed: int = 1):
     -------
     Scenario
         The default scenario with target SEL1, tones at 3 GHz and 3 GHz + 100 kHz, the SNR
-        overridden to 4.5 dB, the ideal clock with zero offsets and rates, and the fast
-        receiver.  The default's OD errors and a-priori target errors stay on.
+        overridden to 4.5 dB, the ideal clock with zero offsets and rates, the fast
+        receiver and the vacuum (``[propagation]`` off: the paper's runs have neither
+        relativity nor media, and its ideal clock keeps TT).  The default's OD errors and
+        a-priori target errors stay on.
     """
-    sc = scenario_mod.default()
+    from rings_payload.emulator.model import PROPAGATION_OFF
+
+    sc = scenario_mod.default().replace(propagation=PROPAGATION_OFF)
     st = [dict(vars(s), clock_offset_s=0.0, clock_rate=0.0) for s in sc.stations]
     tones = [{"name": "s3g", "freq_hz": 3.0e9, "power_fraction": 1.0},
              {"name": "s3g100k", "freq_hz": 3.0e9 + 1e5, "power_fraction": 1.0}]
@@ -270,9 +274,11 @@ def measured_doppler_phase(theta_deg: float, seed: int = 3) -> float:
     ascension ``GMST(T_S / 2) + 80 deg + theta`` (the baseline's direction at the session
     centre, from the 100 W to the 80 E satellite).
     """
-    sc = scenario_mod.default()
-    ep = sc.epoch
+    from rings_payload.emulator.model import PROPAGATION_OFF
     from rings_payload.geometry.timebase import gmst_rad
+
+    sc = scenario_mod.default().replace(propagation=PROPAGATION_OFF)  # the paper's vacuum
+    ep = sc.epoch
 
     # baseline from GEO-W (-100 E) to GEO-E (80 E) points along longitude 80 E; at the session
     # centre it has rotated by omega T/2.  Target in the equatorial plane, theta from it.

@@ -3,6 +3,9 @@
 Each case makes a session with the CLI (``rings demo``, or ``rings generate`` on a variant
 of the default scenario, then ``rings correlate``); ``decoder.decode`` decodes the same
 recordings from the specification.  ``result.h5`` is read here only, for the comparison.
+
+Every case is in the vacuum (``[propagation]`` off): the decoder implements the Newtonian
+a priori that ``rings:time.light_time = "newtonian"`` states, not the consensus model.
 """
 
 from __future__ import annotations
@@ -43,13 +46,20 @@ def _cli(*args) -> str:
                           capture_output=True, text=True).stdout
 
 
+def _vacuum(text: str) -> str:
+    """The scenario text with its ``[propagation]`` section dropped (the vacuum)."""
+    return re.sub(r"^\[propagation\].*?(?=^\[|\Z)", "", text, flags=re.M | re.S)
+
+
 def _make(case: str, tmp: Path) -> Path:
     """Write the case's recordings and ``result.h5``; return their folder."""
+    text = _vacuum(_cli("scenario", "default"))
     if CASES[case] is None:
-        _cli("demo", "--out", str(tmp), "--quiet", *(("--seed", "7") if "seed7" in case else ()))
-        return tmp
+        (tmp / "vacuum.toml").write_text(text)
+        _cli("demo", "--scenario", str(tmp / "vacuum.toml"), "--out", str(tmp / "demo"),
+             "--quiet", *(("--seed", "7") if "seed7" in case else ()))
+        return tmp / "demo"
     keys, extra = CASES[case]
-    text = _cli("scenario", "default")
     for key, value in keys.items():
         text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
         assert n == 1, key
