@@ -15,8 +15,8 @@ c``, so a delay the ground does not model, ``d = tau_m - G(theta)``, gives
   the ground's model is the truth's.
 * **plasma, ionosphere**: each tone's phase is delayed by ``-K dTEC / (c f^2)``, with
   ``dTEC`` station 1's slant column at ``t1`` minus station 2's at ``t2``; the group delay the
-  plan measures is the weighted slope of those phases against frequency
-  (:func:`plan_group_delay_s`): ``K dTEC / (c f_a f_b)`` for two tones.  The
+  plan measures is the ground's own one-term bias (:func:`dispersive_delay_s`):
+  ``K dTEC / (c f_a f_b)`` for two tones.  The
   ground does not correct it (``rings correlate --dispersive`` can, where the plan allows).
 """
 
@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from rings_payload.constants import C_M_PER_S, K_PLASMA_M3_PER_S2
+from rings_payload.constants import TECU_PER_M2
 
 #: the propagation terms (delay equivalent of the angle error, signed), in table order
 PROPAGATION_TERMS = ("relativity", "plasma", "ionosphere")
@@ -63,58 +63,32 @@ def session_world(model, t1_s: float) -> dict:
     return out
 
 
-def plan_group_delay_s(freqs_hz, phase_sigmas_rad, phase_delays_s) -> float:
-    """The group delay a tone plan measures when each tone's phase is delayed by its own
-    ``phase_delays_s[k]``: the weighted slope that
-    :func:`.recompute.plan_delay_sigma_s` is the sigma of.
-
-    Parameters
-    ----------
-    freqs_hz : sequence of float
-        The tones' sky frequencies.
-    phase_sigmas_rad : sequence of float
-        Each tone's differential phase sigma (the weights ``w_k = sigma_k^-2``).
-    phase_delays_s : sequence of float
-        Each tone's phase delay ``p_k`` (its phase moves by ``-2 pi f_k p_k``).
-
-    Returns
-    -------
-    float
-        ``sum_k w_k (f_k - fbar) f_k p_k / sum_k w_k (f_k - fbar)^2`` (s): ``p`` for a
-        common delay, ``(f_b p_b - f_a p_a) / (f_b - f_a)`` for two tones.
-
-    Examples
-    --------
-    >>> bool(abs(plan_group_delay_s([8e9, 8.1e9, 8.4e9], [1, 2, 1], [3e-9] * 3) / 3e-9 - 1)
-    ...      < 1e-12)
-    True
-    """
-    f = np.asarray(freqs_hz, dtype=float)
-    w = 1.0 / np.square(np.asarray(phase_sigmas_rad, dtype=float))
-    fbar = float(np.sum(w * f) / np.sum(w))
-    u = f * np.asarray(phase_delays_s, dtype=float)
-    return float(np.sum(w * (f - fbar) * u) / np.sum(w * (f - fbar) ** 2))
-
-
 def dispersive_delay_s(freqs_hz, phase_sigmas_rad, dtec_m2: float) -> float:
-    """The group delay a tone plan measures from a differential slant TEC ``dtec_m2``.
+    """The group delay a tone plan measures from a differential slant TEC ``dtec_m2``: the
+    ground's own bias of its one-term fit
+    (:func:`rings_payload.correlator.dispersive.fit_dispersive`'s ``bias_per_tecu_s``).
 
     Parameters
     ----------
     freqs_hz, phase_sigmas_rad : sequence of float
-        The tone plan and each tone's differential phase sigma (the fit's weights).
+        The tone plan and each tone's differential phase sigma (independent between tones:
+        the relative phases' covariance ``var_k delta_kl + var_ref``, as the correlator
+        forms it).
     dtec_m2 : float
         Station 1's slant TEC minus station 2's (m^-2).
 
     Returns
     -------
     float
-        :func:`plan_group_delay_s` of the phase delays ``-K dtec / (c f_k^2)``
-        (s): ``K dtec / (c f_a f_b)`` for two tones.
+        Seconds, with ``g = 1``: ``K dtec / (c f_a f_b)`` for two tones.
     """
+    from rings_payload.correlator.dispersive import fit_dispersive
+
     f = np.asarray(freqs_hz, dtype=float)
-    return plan_group_delay_s(f, phase_sigmas_rad,
-                              -K_PLASMA_M3_PER_S2 * dtec_m2 / (C_M_PER_S * f * f))
+    var = np.square(np.asarray(phase_sigmas_rad, dtype=float))
+    cov = np.diag(var[1:]) + var[0]
+    fit = fit_dispersive(f, np.zeros(f.size - 1), cov, 0.0)
+    return fit.bias_per_tecu_s * dtec_m2 / TECU_PER_M2
 
 
 def angle_terms_s(world: dict, freqs_hz, phase_sigmas_rad) -> dict:

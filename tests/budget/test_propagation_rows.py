@@ -16,8 +16,8 @@ from rings_payload.emulator.model import PROPAGATION_OFF
 
 
 def test_two_tone_dispersive_delay_is_the_plasma_law():
-    """Two tones: K dTEC / (c f_a f_b); three tones of equal weight: the least-squares slope
-    of f p(f) = -K dTEC / (c f), computed here by numpy.polyfit."""
+    """Two tones: K dTEC / (c f_a f_b); three tones, equal and unequal weights: the weighted
+    least-squares slope of f p(f) = -K dTEC / (c f), computed here by numpy.polyfit."""
     import numpy as np
 
     dtec = 3.0e16
@@ -27,8 +27,10 @@ def test_two_tone_dispersive_delay_is_the_plasma_law():
     f = np.array([2.2e9, 2.3e9, 2.45e9])
     slope = np.polyfit(f, -K_PLASMA_M3_PER_S2 * dtec / (C_M_PER_S * f), 1)[0]
     assert pr.dispersive_delay_s(f, [1.0] * 3, dtec) == pytest.approx(slope, rel=1e-9)
-    # a common delay is what every plan measures, whatever the weights
-    assert pr.plan_group_delay_s(f, [1.0, 3.0, 0.5], [2e-9] * 3) == pytest.approx(2e-9, rel=1e-12)
+    # unequal weights: the weighted slope, numpy.polyfit with weights 1/sigma
+    w = np.array([1.0, 3.0, 0.5])
+    slope_w = np.polyfit(f, -K_PLASMA_M3_PER_S2 * dtec / (C_M_PER_S * f), 1, w=1 / w)[0]
+    assert pr.dispersive_delay_s(f, w, dtec) == pytest.approx(slope_w, rel=1e-9)
 
 
 def test_plasma_row_measures_its_predicted_bias(tmp_path):
