@@ -212,16 +212,19 @@ class Media:
     ----------
     t_s : numpy.ndarray
         The table's reception times from ``t_lo_s``, every :data:`GRID_S` or a multiple
-        of it (about :data:`MAX_GRID_POINTS` at most).
+        of it (about :data:`MAX_GRID_POINTS` at most), and ``t_hi_s``.
     plasma_m2, earth_m2 : list of numpy.ndarray
         Per station, the solar-wind and the ionosphere-plus-plasmasphere columns (m^-2).
     """
 
     def __init__(self, scn, eph, target, sun_m, t_lo_s: float, t_hi_s: float):
         prop = scn.propagation
-        step = GRID_S * math.ceil((t_hi_s - t_lo_s) / ((MAX_GRID_POINTS - 1) * GRID_S))
-        n = int(math.ceil((t_hi_s - t_lo_s) / step)) + 1
-        self.t_s = t_lo_s + step * np.arange(max(n, 4))
+        span = t_hi_s - t_lo_s
+        step = GRID_S * math.ceil(span / ((MAX_GRID_POINTS - 1) * GRID_S))
+        t = t_lo_s + step * np.arange(math.floor(span / step) + 1)
+        if t[-1] < t_hi_s:  # the last interval shorter: never past the orbits' span
+            t = np.append(t, t_hi_s)
+        self.t_s = t if t.size >= 4 else np.linspace(t_lo_s, t_hi_s, 4)
         r0 = float(np.linalg.norm(target.position_m(0.0)[0])) / C_M_PER_S
         xt = target.position_m(self.t_s - r0)
         sun = sun_m(self.t_s)
