@@ -62,7 +62,7 @@ from rings_payload.budget.propagation import (
     session_world,
     world_of,
 )
-from rings_payload.budget.recompute import tone_phase_crlb_rad, wide_tones
+from rings_payload.budget.recompute import plan_phase_sigmas_rad, wide_tones
 from rings_payload.constants import C_M_PER_S
 from rings_payload.scenario import Scenario, from_dict
 
@@ -281,10 +281,7 @@ def world_terms_s(model, t1_s: float) -> dict:
     scn = model.scenario
     if model.delay_true is model.newtonian and model.media is None:
         return {}
-    fs = scn.receiver.channel_rate_hz
-    ranges = link_ranges_m(scn, model.target_true)
-    sig = [tone_phase_crlb_rad(scn.link, t.freq_hz, t.power_fraction, scn.duration_s * fs,
-                               ranges, fs) for t in scn.tones]
+    sig = plan_phase_sigmas_rad(scn, link_ranges_m(scn, model.target_true))
     return angle_terms_s(session_world(model, t1_s), [t.freq_hz for t in scn.tones], sig)
 
 

@@ -130,11 +130,11 @@ def world_of(scn):
     Propagation
         A ``[propagation]`` section.
     """
+    from rings_payload.emulator.media import any_medium
     from rings_payload.emulator.model import PROPAGATION_WORLD
 
     p = scn.propagation
-    if p.relativity or p.solar_plasma_scale > 0 or p.ionosphere_vtec_tecu > 0 \
-            or p.plasmasphere_scale > 0:
+    if p.relativity or any_medium(p):
         return p
     return scn.replace(propagation=PROPAGATION_WORLD).propagation
 

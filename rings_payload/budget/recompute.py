@@ -398,6 +398,27 @@ def tone_phase_crlb_rad(link, freq_hz: float, power_fraction: float, n_samples: 
         for r in ranges_m))
 
 
+def plan_phase_sigmas_rad(scn: Scenario, ranges_m) -> list[float]:
+    """Each tone's differential phase CRLB over the scenario's session
+    (:func:`tone_phase_crlb_rad`, ``N = duration_s x channel_rate_hz``).
+
+    Parameters
+    ----------
+    scn : Scenario
+        Its tone plan, ``[link]``, duration and channel rate.
+    ranges_m : sequence of float
+        The stations' link ranges.
+
+    Returns
+    -------
+    list of float
+        rad, in tone order.
+    """
+    fs = scn.receiver.channel_rate_hz
+    return [tone_phase_crlb_rad(scn.link, t.freq_hz, t.power_fraction, scn.duration_s * fs,
+                                ranges_m, fs) for t in scn.tones]
+
+
 def snr_delay_s(link, freqs_hz, power_fractions, n_samples: float, ranges_m,
                 sample_rate_hz: float) -> float:
     """The SNR term as a delay: :func:`plan_delay_sigma_s` of the tone plan, each tone's
@@ -449,17 +470,15 @@ def angle_terms_s(scn: Scenario, geom: tuple[float, float],
         ``snr`` (:func:`snr_delay_s`), ``clock`` (:func:`clock_residual_s`), ``od``
         (:func:`od_equivalent_delay_s` of station 1's ``od_error_m``), the propagation
         biases (:func:`.propagation.angle_terms_s`, signed, each tone weighted by its
-        :func:`tone_phase_crlb_rad`) and the unmodelled :data:`UNMODELLED_S` as printed,
+        :func:`plan_phase_sigmas_rad`) and the unmodelled :data:`UNMODELLED_S` as printed,
         in seconds.
     """
     from rings_payload.emulator.model import link_ranges_m
 
     ranges_m = link_ranges_m(scn) if ranges_m is None else ranges_m
     world = propagation.world_at_centre(scn) if world is None else world
-    fs = scn.receiver.channel_rate_hz
     freqs = [t.freq_hz for t in scn.tones]
-    sig = [tone_phase_crlb_rad(scn.link, t.freq_hz, t.power_fraction, scn.duration_s * fs,
-                               ranges_m, fs) for t in scn.tones]
+    sig = plan_phase_sigmas_rad(scn, ranges_m)
     out = {"snr": plan_delay_sigma_s(freqs, sig),
            "clock": clock_residual_s(scn),
            "od": od_equivalent_delay_s(scn.stations[0].od_error_m, geom[1])}

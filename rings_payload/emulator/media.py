@@ -181,6 +181,13 @@ def _density_edges(x_m: np.ndarray, u: np.ndarray, s_end: float,
     return out
 
 
+def any_medium(prop) -> bool:
+    """Whether a ``[propagation]`` section puts any medium on the rays (solar wind,
+    ionosphere or plasmasphere)."""
+    return prop.solar_plasma_scale > 0 or prop.ionosphere_vtec_tecu > 0 \
+        or prop.plasmasphere_scale > 0
+
+
 def check_above_limb(x_m: np.ndarray, u: np.ndarray, length_m: float, where: str) -> None:
     """Refuse a ray that passes through the Earth or its lower atmosphere (one line)."""
     s_ca = min(max(0.0, -float(x_m @ u)), length_m)

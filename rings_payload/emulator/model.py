@@ -24,7 +24,7 @@ from rings_payload.clocks.gnss import GNSS_CLASSES
 from rings_payload.clocks.model import StationClock
 from rings_payload.constants import C_M_PER_S
 from rings_payload.emulator.faults import Faults
-from rings_payload.emulator.media import GRID_S, Media
+from rings_payload.emulator.media import GRID_S, Media, any_medium
 from rings_payload.geometry.delaypoly import DelayPolynomial
 from rings_payload.geometry.lighttime import DelayReference, relative_delay_s
 from rings_payload.geometry.orbits import (
@@ -340,9 +340,7 @@ def _world(scn: Scenario, eph_true, target, newtonian, r0_s: float):
     everything off (:data:`PROPAGATION_OFF`) the session is the Newtonian one of old.
     """
     prop = scn.propagation
-    media_on = (prop.solar_plasma_scale > 0 or prop.ionosphere_vtec_tecu > 0
-                or prop.plasmasphere_scale > 0)
-    if not (prop.relativity or media_on):
+    if not (prop.relativity or any_medium(prop)):
         return newtonian, None, None
     from rings_payload.emulator import lighttime_truth as lt
     from rings_payload.emulator.spacetime import SolarSystem
